@@ -1,0 +1,184 @@
+//! Triangle meshes as the voxelizer reads them: OBJ files with MTL materials and
+//! `map_Kd` textures (through tobj and image), and PLY files, ASCII or binary,
+//! optionally gzip-compressed (through ply-rs-bw). Every input is validated: a
+//! mesh that could not be voxelized is an error naming the file and the problem.
+
+mod error;
+mod obj;
+mod ply;
+mod texture;
+
+pub use error::MeshError;
+pub use texture::Texture;
+
+use crate::octree::RootCube;
+use glam::{Vec2, Vec3};
+use std::path::Path;
+use std::sync::Arc;
+
+/// A surface material: diffuse colour (linear 0..1 per channel, as MTL `Kd`) and
+/// an optional diffuse texture (`map_Kd`).
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    pub diffuse: [f32; 3],
+    pub texture: Option<Arc<Texture>>,
+}
+
+/// Default colour of a surface with neither material nor vertex colours.
+pub const DEFAULT_COLOR: [u8; 3] = [200, 200, 200];
+
+/// An indexed triangle mesh with per-vertex attributes.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Where the mesh came from, for messages.
+    pub source: String,
+    pub positions: Vec<Vec3>,
+    /// Per-vertex texture coordinates: empty, or one per position.
+    pub texcoords: Vec<Vec2>,
+    /// Per-vertex colours (PLY `red green blue`): empty, or one per position.
+    pub colors: Vec<[u8; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Per-triangle index into `materials`: empty, or one per triangle.
+    pub triangle_materials: Vec<u32>,
+    pub materials: Vec<Material>,
+}
+
+impl Mesh {
+    /// Loads an OBJ (`.obj`) or PLY (`.ply`, `.ply.gz`) file, chosen by extension,
+    /// and validates it. Missing textures are warnings on stderr.
+    pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+        let name = path.to_string_lossy().to_lowercase();
+        let mesh = if name.ends_with(".obj") {
+            obj::load(path)?
+        } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
+            ply::load(path)?
+        } else {
+            return Err(MeshError::new(
+                path,
+                "unknown mesh format (expected .obj, .ply or .ply.gz)",
+            ));
+        };
+        mesh.validate()?;
+        Ok(mesh)
+    }
+
+    /// Checks that the mesh can be voxelized: at least one triangle, finite
+    /// coordinates, indices in range, attribute arrays of matching lengths, a
+    /// bounding box of non-zero extent.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let err = |msg: String| Err(MeshError::new(Path::new(&self.source), msg));
+        if self.triangles.is_empty() {
+            return err("mesh has no triangles".into());
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return err(format!(
+                "vertex {i} has a non-finite coordinate ({})",
+                self.positions[i]
+            ));
+        }
+        let n = self.positions.len() as u64;
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if let Some(&bad) = tri.iter().find(|&&i| i as u64 >= n) {
+                return err(format!(
+                    "triangle {t} refers to vertex {bad}, but the mesh has {n} vertices"
+                ));
+            }
+        }
+        if !self.texcoords.is_empty() && self.texcoords.len() != self.positions.len() {
+            return err("texture coordinate count differs from vertex count".into());
+        }
+        if let Some(i) = self.texcoords.iter().position(|t| !t.is_finite()) {
+            return err(format!("texture coordinate {i} is not finite"));
+        }
+        if !self.colors.is_empty() && self.colors.len() != self.positions.len() {
+            return err("vertex colour count differs from vertex count".into());
+        }
+        if !self.triangle_materials.is_empty() {
+            if self.triangle_materials.len() != self.triangles.len() {
+                return err("material count differs from triangle count".into());
+            }
+            let m = self.materials.len() as u32;
+            if let Some(t) = self
+                .triangle_materials
+                .iter()
+                .position(|&i| i >= m && i != u32::MAX)
+            {
+                return err(format!("triangle {t} refers to a missing material"));
+            }
+        }
+        let (lo, hi) = self.bounds();
+        if (hi - lo).max_element() <= 0.0 {
+            return err("mesh has zero extent (all vertices coincide)".into());
+        }
+        Ok(())
+    }
+
+    /// Bounding box of the vertices that triangles use.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for tri in &self.triangles {
+            for &i in tri {
+                let p = self.positions[i as usize];
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The octree's root cube (thesis 3.1.2): the bounding cube, edge = the
+    /// bounding box's longest side, centred on the bounding box.
+    pub fn root_cube(&self) -> RootCube {
+        let (lo, hi) = self.bounds();
+        let size = (hi - lo).max_element();
+        let center = 0.5 * (lo + hi);
+        RootCube {
+            min: center - Vec3::splat(0.5 * size),
+            size,
+        }
+    }
+
+    /// Whether any triangle's colour varies across its surface (a texture or
+    /// vertex colours); flat-coloured meshes skip per-sample colour lookups.
+    pub fn has_varying_color(&self) -> bool {
+        !self.colors.is_empty()
+            || (!self.texcoords.is_empty() && self.materials.iter().any(|m| m.texture.is_some()))
+    }
+
+    /// The surface colour of triangle `tri` at barycentric coordinates `bary`
+    /// (weights of its three vertices): the diffuse texture at the interpolated
+    /// UV, else interpolated vertex colours, else the material colour.
+    pub fn color_at(&self, tri: usize, bary: Vec3) -> [u8; 3] {
+        let [a, b, c] = self.triangles[tri];
+        let material = self
+            .triangle_materials
+            .get(tri)
+            .and_then(|&m| self.materials.get(m as usize));
+        if let Some(m) = material {
+            if let (Some(tex), false) = (&m.texture, self.texcoords.is_empty()) {
+                let uv = self.texcoords[a as usize] * bary.x
+                    + self.texcoords[b as usize] * bary.y
+                    + self.texcoords[c as usize] * bary.z;
+                return tex.sample(uv);
+            }
+        }
+        if !self.colors.is_empty() {
+            let f = |i: u32| Vec3::from(self.colors[i as usize].map(|v| v as f32));
+            let v = f(a) * bary.x + f(b) * bary.y + f(c) * bary.z;
+            return v.to_array().map(|x| x.round().clamp(0.0, 255.0) as u8);
+        }
+        match material {
+            Some(m) => m.diffuse.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8),
+            None => DEFAULT_COLOR,
+        }
+    }
+
+    /// The geometric (face) normal of triangle `tri`, unit length, or zero for a
+    /// degenerate triangle.
+    pub fn face_normal(&self, tri: usize) -> Vec3 {
+        let [a, b, c] = self.triangles[tri].map(|i| self.positions[i as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    }
+}

@@ -1,0 +1,7 @@
+//! OBJ + MTL input through tobj (skeleton: implemented by the mesh-input work).
+use super::{Mesh, MeshError};
+use std::path::Path;
+
+pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+    Err(MeshError::new(path, "OBJ input not implemented yet"))
+}

@@ -1,0 +1,1 @@
+//! Ray traversals of the octree, behind one interface.

@@ -1,0 +1,7 @@
+//! Support code shared by the pipeline stages: Morton codes, atomic file output,
+//! PFM images, timing statistics.
+
+pub mod atomic;
+pub mod morton;
+pub mod pfm;
+pub mod stats;
