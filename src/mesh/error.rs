@@ -11,9 +11,6 @@ pub struct MeshError {
 
 impl MeshError {
     pub fn new(path: &Path, message: impl Into<String>) -> Self {
-        Self {
-            path: path.to_path_buf(),
-            message: message.into(),
-        }
+        Self { path: path.to_path_buf(), message: message.into() }
     }
 }

@@ -54,10 +54,7 @@ impl Mesh {
         } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
             ply::load(path)?
         } else {
-            return Err(MeshError::new(
-                path,
-                "unknown mesh format (expected .obj, .ply or .ply.gz)",
-            ));
+            return Err(MeshError::new(path, "unknown mesh format (expected .obj, .ply or .ply.gz)"));
         };
         mesh.validate()?;
         Ok(mesh)
@@ -72,17 +69,12 @@ impl Mesh {
             return err("mesh has no triangles".into());
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return err(format!(
-                "vertex {i} has a non-finite coordinate ({})",
-                self.positions[i]
-            ));
+            return err(format!("vertex {i} has a non-finite coordinate ({})", self.positions[i]));
         }
         let n = self.positions.len() as u64;
         for (t, tri) in self.triangles.iter().enumerate() {
             if let Some(&bad) = tri.iter().find(|&&i| i as u64 >= n) {
-                return err(format!(
-                    "triangle {t} refers to vertex {bad}, but the mesh has {n} vertices"
-                ));
+                return err(format!("triangle {t} refers to vertex {bad}, but the mesh has {n} vertices"));
             }
         }
         if !self.texcoords.is_empty() && self.texcoords.len() != self.positions.len() {
@@ -99,11 +91,7 @@ impl Mesh {
                 return err("material count differs from triangle count".into());
             }
             let m = self.materials.len() as u32;
-            if let Some(t) = self
-                .triangle_materials
-                .iter()
-                .position(|&i| i >= m && i != u32::MAX)
-            {
+            if let Some(t) = self.triangle_materials.iter().position(|&i| i >= m && i != u32::MAX) {
                 return err(format!("triangle {t} refers to a missing material"));
             }
         }
@@ -134,10 +122,7 @@ impl Mesh {
         let (lo, hi) = self.bounds();
         let size = (hi - lo).max_element();
         let center = 0.5 * (lo + hi);
-        RootCube {
-            min: center - Vec3::splat(0.5 * size),
-            size,
-        }
+        RootCube { min: center - Vec3::splat(0.5 * size), size }
     }
 
     /// Whether any triangle's colour varies across its surface (a texture or
@@ -152,10 +137,7 @@ impl Mesh {
     /// UV, else interpolated vertex colours, else the material colour.
     pub fn color_at(&self, tri: usize, bary: Vec3) -> [u8; 3] {
         let [a, b, c] = self.triangles[tri];
-        let material = self
-            .triangle_materials
-            .get(tri)
-            .and_then(|&m| self.materials.get(m as usize));
+        let material = self.triangle_materials.get(tri).and_then(|&m| self.materials.get(m as usize));
         if let Some(m) = material {
             if let (Some(tex), false) = (&m.texture, self.texcoords.is_empty()) {
                 let uv = self.texcoords[a as usize] * bary.x

@@ -27,17 +27,9 @@ pub fn average(children: &[StorageNode]) -> ([u8; 3], [f32; 3]) {
         }
         s += Vec3::from(ch.normal);
     }
-    let color = [
-        ((c[0] + n / 2) / n) as u8,
-        ((c[1] + n / 2) / n) as u8,
-        ((c[2] + n / 2) / n) as u8,
-    ];
+    let color = [((c[0] + n / 2) / n) as u8, ((c[1] + n / 2) / n) as u8, ((c[2] + n / 2) / n) as u8];
     let len = s.length();
-    let normal = if len > 1e-6 * n as f32 {
-        (s / len).to_array()
-    } else {
-        children[0].normal
-    };
+    let normal = if len > 1e-6 * n as f32 { (s / len).to_array() } else { children[0].normal };
     (color, normal)
 }
 
@@ -45,10 +37,7 @@ pub fn average(children: &[StorageNode]) -> ([u8; 3], [f32; 3]) {
 /// breadth-first, each level sorted by path key, which puts every node's children
 /// next to each other in child-index order.
 pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octree {
-    assert!(
-        voxels.windows(2).all(|w| w[0].key < w[1].key),
-        "voxels must be sorted by key and unique"
-    );
+    assert!(voxels.windows(2).all(|w| w[0].key < w[1].key), "voxels must be sorted by key and unique");
     if voxels.is_empty() {
         return Octree {
             root,
@@ -63,16 +52,7 @@ pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octre
     per_level.push(
         voxels
             .iter()
-            .map(|v| {
-                (
-                    v.key,
-                    StorageNode {
-                        color: v.color,
-                        child_mask: 0,
-                        normal: v.normal,
-                    },
-                )
-            })
+            .map(|v| (v.key, StorageNode { color: v.color, child_mask: 0, normal: v.normal }))
             .collect(),
     );
     for _ in 0..levels {
@@ -90,14 +70,7 @@ pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octre
                 i += 1;
             }
             let (color, normal) = average(&group);
-            level.push((
-                parent,
-                StorageNode {
-                    color,
-                    child_mask: mask,
-                    normal,
-                },
-            ));
+            level.push((parent, StorageNode { color, child_mask: mask, normal }));
         }
         per_level.push(level);
     }
@@ -109,13 +82,7 @@ pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octre
         storage.extend(level.into_iter().map(|(_, n)| n));
     }
     let traversal = Octree::traversal_from_storage(&storage);
-    Octree {
-        root,
-        levels,
-        storage,
-        traversal,
-        nodes_per_level,
-    }
+    Octree { root, levels, storage, traversal, nodes_per_level }
 }
 
 impl Octree {
@@ -130,10 +97,7 @@ impl Octree {
                 let ch = t.children[slot];
                 if ch != NIL {
                     let bit = |axis: usize| if slot & (4 >> axis) != 0 { 0 } else { 1 };
-                    out[ch as usize] = (
-                        d + 1,
-                        [2 * c[0] + bit(0), 2 * c[1] + bit(1), 2 * c[2] + bit(2)],
-                    );
+                    out[ch as usize] = (d + 1, [2 * c[0] + bit(0), 2 * c[1] + bit(1), 2 * c[2] + bit(2)]);
                 }
             }
         }
@@ -142,12 +106,10 @@ impl Octree {
 
     /// A traversal node's planes agree with the cell the hierarchy assigns it.
     pub fn check_planes(&self) -> bool {
-        self.cells().iter().zip(&self.traversal).all(
-            |(&(d, c), t): (&(u32, [u32; 3]), &TraversalNode)| {
-                let scale = (0.5f32).powi(d as i32);
-                (0..3).all(|k| t.planes[k] == -1.0 + (2 * c[k] + 1) as f32 * scale) && t.depth == d
-            },
-        )
+        self.cells().iter().zip(&self.traversal).all(|(&(d, c), t): (&(u32, [u32; 3]), &TraversalNode)| {
+            let scale = (0.5f32).powi(d as i32);
+            (0..3).all(|k| t.planes[k] == -1.0 + (2 * c[k] + 1) as f32 * scale) && t.depth as u32 == d
+        })
     }
 }
 
@@ -157,11 +119,7 @@ mod tests {
     use crate::util::morton::path_key;
 
     fn vox(x: u32, y: u32, z: u32, levels: u32, color: [u8; 3], normal: [f32; 3]) -> Voxel {
-        Voxel {
-            key: path_key(x, y, z, levels),
-            color,
-            normal,
-        }
+        Voxel { key: path_key(x, y, z, levels), color, normal }
     }
 
     fn sorted(mut v: Vec<Voxel>) -> Vec<Voxel> {
@@ -171,10 +129,7 @@ mod tests {
 
     #[test]
     fn parent_averages_are_right() {
-        let root = RootCube {
-            min: Vec3::ZERO,
-            size: 1.0,
-        };
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
         // Two leaves in one parent (level 1 cell 0,0,0), one leaf elsewhere.
         let v = sorted(vec![
             vox(0, 0, 0, 2, [10, 20, 30], [1.0, 0.0, 0.0]),
@@ -201,10 +156,7 @@ mod tests {
 
     #[test]
     fn cancelling_normals_keep_first_childs() {
-        let root = RootCube {
-            min: Vec3::ZERO,
-            size: 1.0,
-        };
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
         let v = sorted(vec![
             vox(0, 0, 0, 1, [0, 0, 0], [0.0, 1.0, 0.0]),
             vox(0, 1, 0, 1, [0, 0, 0], [0.0, -1.0, 0.0]),
@@ -215,20 +167,10 @@ mod tests {
 
     #[test]
     fn children_are_consecutive_and_leaves_at_max_depth() {
-        let root = RootCube {
-            min: Vec3::ZERO,
-            size: 2.0,
-        };
+        let root = RootCube { min: Vec3::ZERO, size: 2.0 };
         let mut v = Vec::new();
         for i in 0..16 {
-            v.push(vox(
-                i,
-                (i * 7) % 16,
-                (i * 3) % 16,
-                4,
-                [i as u8, 0, 0],
-                [0.0, 0.0, 1.0],
-            ));
+            v.push(vox(i, (i * 7) % 16, (i * 3) % 16, 4, [i as u8, 0, 0], [0.0, 0.0, 1.0]));
         }
         let t = build_from_voxels(root, 4, &sorted(v));
         assert!(t.check_planes());

@@ -49,6 +49,7 @@ impl Octree {
             let mask = storage[i].child_mask;
             let parent = out[i];
             let mut node = parent;
+            node.child_mask = mask;
             for slot in 0..8 {
                 if mask & (1 << slot) != 0 {
                     node.children[slot] = next;

@@ -23,23 +23,22 @@ pub struct StorageNode {
 
 /// Per-node run-time traversal data (thesis 3.1 `RunTime`): the centre planes in
 /// voxel space ([−1, 1]³ for the root) and the eight child indices, plus the depth
-/// the loader derives alongside the planes.
+/// and child mask the loader derives alongside them (the mask tells a leaf from a
+/// node whose children are not resident without reading eight indices).
 #[repr(C, align(16))]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct TraversalNode {
     pub planes: [f32; 3],
-    pub depth: u32,
+    pub depth: u16,
+    pub child_mask: u8,
+    pub _pad: u8,
     pub children: [u32; 8],
 }
 
 impl TraversalNode {
     /// The root: centre at the voxel-space origin, no children yet.
     pub fn root() -> Self {
-        Self {
-            planes: [0.0; 3],
-            depth: 0,
-            children: [NIL; 8],
-        }
+        Self { planes: [0.0; 3], depth: 0, child_mask: 0, _pad: 0, children: [NIL; 8] }
     }
 
     /// The traversal data of this node's child `slot`, children unset. Exact:
@@ -56,16 +55,13 @@ impl TraversalNode {
                 *p += quarter;
             }
         }
-        Self {
-            planes,
-            depth: self.depth + 1,
-            children: [NIL; 8],
-        }
+        Self { planes, depth: self.depth + 1, child_mask: 0, _pad: 0, children: [NIL; 8] }
     }
 
+    /// A node without children in the tree (resident or not).
     #[inline(always)]
     pub fn is_leaf(&self) -> bool {
-        self.children.iter().all(|&c| c == NIL)
+        self.child_mask == 0
     }
 }
 

@@ -1,1 +1,12 @@
-//! Rendering.
+//! Rendering (thesis 4.2): a pinhole camera casts one ray per pixel into the
+//! octree, filling the thesis's two render targets, a node-index buffer and a
+//! depth buffer; a deferred pass then shades each pixel from its node's storage
+//! data. Tiles of pixels are the rayon work items.
+
+mod camera;
+mod frame;
+mod shade;
+
+pub use camera::Camera;
+pub use frame::{trace_frame, trace_frame_with, Frame, Targets};
+pub use shade::{pack, shade, unpack, Shading, View};

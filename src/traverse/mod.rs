@@ -1,1 +1,162 @@
-//! Ray traversals of the octree, behind one interface.
+//! Ray traversals of the octree, behind one interface ([`Traversal`]).
+//!
+//! * [`scalar`]: the thesis's single-ray traversal (section 2.1, appendix A.1.1–A.1.2);
+//! * [`reference`]: an independent f64 brute-force caster the fast ones are checked against.
+//!
+//! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
+//! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,
+//! or the deepest resident node) and the distance at which the ray enters it.
+
+pub mod reference;
+pub mod scalar;
+#[doc(hidden)]
+pub mod testing;
+
+use crate::octree::{NodeStore, RootCube};
+use glam::Vec3;
+
+/// The result of casting one ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Index of the node hit, [`Hit::MISS_NODE`] for a miss.
+    pub node: u32,
+    /// Distance along the normalised ray from its origin to where it enters the
+    /// node; +∞ for a miss.
+    pub t: f32,
+}
+
+impl Hit {
+    pub const MISS_NODE: u32 = u32::MAX;
+    pub const MISS: Hit = Hit { node: Self::MISS_NODE, t: f32::INFINITY };
+    pub fn is_hit(&self) -> bool {
+        self.node != Self::MISS_NODE
+    }
+}
+
+/// Up to eight rays with a common origin; lane `k` is used when bit `k` of
+/// `valid` is set. Directions are unit length.
+#[derive(Clone, Copy, Debug)]
+pub struct RayPacket {
+    pub origin: Vec3,
+    pub dirs: [Vec3; 8],
+    pub valid: u8,
+}
+
+/// Per-ray work counters, for the traversal-cost view and lane statistics.
+/// The no-op [`NoCounters`] compiles away, so uncounted renders pay nothing.
+pub trait Counters {
+    /// A node was popped and processed for the rays in `lanes`.
+    fn visit(&mut self, lanes: u8);
+    /// A packet split into another sub-packet while regrouping.
+    fn split(&mut self) {}
+}
+
+/// Counts nothing.
+pub struct NoCounters;
+impl Counters for NoCounters {
+    #[inline(always)]
+    fn visit(&mut self, _lanes: u8) {}
+}
+
+/// Node visits per lane and packet-level totals.
+#[derive(Clone, Debug, Default)]
+pub struct LaneCounters {
+    pub per_lane: [u32; 8],
+    /// Node visits (a packet visit counts once however many lanes take part).
+    pub visits: u64,
+    /// Sum over visits of the number of active lanes.
+    pub active_lanes: u64,
+    pub splits: u64,
+}
+impl Counters for LaneCounters {
+    #[inline]
+    fn visit(&mut self, lanes: u8) {
+        self.visits += 1;
+        self.active_lanes += lanes.count_ones() as u64;
+        for (k, c) in self.per_lane.iter_mut().enumerate() {
+            *c += ((lanes >> k) & 1) as u32;
+        }
+    }
+    fn split(&mut self) {
+        self.splits += 1;
+    }
+}
+
+/// A traversal algorithm.
+pub trait Traversal: Sync {
+    /// The `--algo` name.
+    const NAME: &'static str;
+    /// Casts the rays of `rays` into `store`, stopping at `stop_depth`, writing
+    /// one [`Hit`] per lane (lanes not valid get [`Hit::MISS`]).
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8];
+}
+
+/// The traversals `--algo` can name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Algo {
+    Scalar,
+}
+
+impl Algo {
+    pub const ALL: &'static [Algo] = &[Algo::Scalar];
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Scalar => scalar::Scalar::NAME,
+        }
+    }
+    pub fn from_name(name: &str) -> Option<Algo> {
+        Self::ALL.iter().copied().find(|a| a.name() == name)
+    }
+    /// The fastest traversal, the default.
+    pub fn fastest() -> Algo {
+        Algo::Scalar
+    }
+}
+
+/// Clips a ray against the root cube (closed box), returning the parameter range
+/// [t0, t1] with t0 ≥ 0 (an origin inside the cube starts the segment at the
+/// origin). Zero direction components (of either sign) are handled without
+/// dividing: the ray is then inside the slab or misses.
+#[inline(always)]
+pub fn clip_root(cube: &RootCube, origin: Vec3, dir: Vec3) -> Option<(f32, f32)> {
+    let lo = cube.min.to_array();
+    let hi = cube.max().to_array();
+    let o = origin.to_array();
+    let d = dir.to_array();
+    let mut t0 = 0.0f32;
+    let mut t1 = f32::INFINITY;
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if o[k] < lo[k] || o[k] > hi[k] {
+                return None;
+            }
+        } else {
+            let inv = 1.0 / d[k];
+            let ta = (lo[k] - o[k]) * inv;
+            let tb = (hi[k] - o[k]) * inv;
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+    }
+    if t0 <= t1 && t1.is_finite() {
+        Some((t0, t1))
+    } else {
+        None
+    }
+}
+
+/// Casts single rays one at a time with traversal `T` (tests and tools).
+pub fn trace_one<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+) -> Hit {
+    let rays = RayPacket { origin, dirs: [dir; 8], valid: 1 };
+    T::trace(store, &rays, stop_depth, &mut NoCounters)[0]
+}

@@ -41,11 +41,7 @@ pub fn encode(x: u32, y: u32, z: u32) -> u64 {
 /// Inverse of [`encode`].
 #[inline]
 pub fn decode(code: u64) -> [u32; 3] {
-    [
-        compact(code >> 2) as u32,
-        compact(code >> 1) as u32,
-        compact(code) as u32,
-    ]
+    [compact(code >> 2) as u32, compact(code >> 1) as u32, compact(code) as u32]
 }
 
 /// The thesis's child index (bit set = below the centre plane; x = 4, y = 2, z = 1)
@@ -92,12 +88,7 @@ mod tests {
 
     #[test]
     fn encode_decode_round_trip() {
-        for &(x, y, z) in &[
-            (0, 0, 0),
-            (1, 2, 3),
-            (0x1f_ffff, 0, 7),
-            (12345, 999_999, 2_000_000),
-        ] {
+        for &(x, y, z) in &[(0, 0, 0), (1, 2, 3), (0x1f_ffff, 0, 7), (12345, 999_999, 2_000_000)] {
             assert_eq!(decode(encode(x, y, z)), [x, y, z]);
         }
         assert_eq!(encode(1, 0, 0), 4);

@@ -1,0 +1,173 @@
+//! The traced frame: per pixel the hit node's index and its depth, the thesis's
+//! two render targets, filled tile by tile over rayon.
+
+use super::Camera;
+use crate::octree::NodeStore;
+use crate::traverse::{Counters, Hit, LaneCounters, NoCounters, RayPacket, Traversal};
+use rayon::prelude::*;
+
+/// Which render targets a frame fills. The index buffer is always written (the
+/// shader reads it); the depth buffer only when something consumes it, so a frame
+/// whose depth nobody reads pays nothing for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Targets {
+    pub depth: bool,
+    /// Per-pixel node-visit counts (the traversal-cost view, lane statistics).
+    pub cost: bool,
+}
+
+impl Default for Targets {
+    fn default() -> Self {
+        Targets { depth: true, cost: false }
+    }
+}
+
+/// Render targets of one frame, rows top to bottom.
+#[derive(Clone, Debug, Default)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Node index per pixel; [`Hit::MISS_NODE`] for a miss.
+    pub index: Vec<u32>,
+    /// Distance from the eye to where the ray enters the node; +∞ for a miss.
+    /// Empty when the frame was traced without a depth target.
+    pub depth: Vec<f32>,
+    /// Node visits per pixel; empty unless requested.
+    pub cost: Vec<u32>,
+    /// Packet-level counters summed over the frame (with `cost`).
+    pub lanes: LaneCounters,
+}
+
+impl Frame {
+    pub fn hit_pixels(&self) -> usize {
+        self.index.iter().filter(|&&i| i != Hit::MISS_NODE).count()
+    }
+}
+
+/// Pixel rows per rayon work item: a band of 4×2 blocks.
+const TILE_ROWS: u32 = 8;
+
+/// Traces every pixel of `camera` with traversal `T`, filling the index and depth
+/// targets.
+pub fn trace_frame<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    camera: &Camera,
+    stop_depth: u32,
+    frame: &mut Frame,
+) {
+    trace_frame_with::<T, S>(store, camera, stop_depth, Targets::default(), frame)
+}
+
+/// [`trace_frame`] with a choice of targets.
+pub fn trace_frame_with<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    camera: &Camera,
+    stop_depth: u32,
+    targets: Targets,
+    frame: &mut Frame,
+) {
+    let (w, h) = (camera.width, camera.height);
+    let n = (w * h) as usize;
+    frame.width = w;
+    frame.height = h;
+    frame.index.resize(n, 0);
+    frame.depth.resize(if targets.depth { n } else { 0 }, 0.0);
+    frame.cost.resize(if targets.cost { n } else { 0 }, 0);
+    let tile = (w * TILE_ROWS) as usize;
+    let depth_chunks: Box<dyn Iterator<Item = &mut [f32]> + Send> = if targets.depth {
+        Box::new(frame.depth.chunks_mut(tile))
+    } else {
+        Box::new(std::iter::repeat_with(|| &mut [][..]))
+    };
+    let cost_chunks: Box<dyn Iterator<Item = &mut [u32]> + Send> = if targets.cost {
+        Box::new(frame.cost.chunks_mut(tile))
+    } else {
+        Box::new(std::iter::repeat_with(|| &mut [][..]))
+    };
+    let work: Vec<(usize, (&mut [u32], (&mut [f32], &mut [u32])))> =
+        frame.index.chunks_mut(tile).zip(depth_chunks.zip(cost_chunks)).enumerate().collect();
+    let lanes = work
+        .into_par_iter()
+        .map(|(ti, (index, (depth, cost)))| {
+            let y0 = ti as u32 * TILE_ROWS;
+            if targets.cost {
+                let mut c = LaneCounters::default();
+                trace_tile::<T, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut c);
+                c
+            } else {
+                trace_tile::<T, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut NoCounters);
+                LaneCounters::default()
+            }
+        })
+        .reduce(LaneCounters::default, |mut a, b| {
+            a.visits += b.visits;
+            a.active_lanes += b.active_lanes;
+            a.splits += b.splits;
+            a
+        });
+    frame.lanes = lanes;
+}
+
+/// A counter that also records per-pixel visits for one packet.
+struct PixelCounters<'a, C: Counters> {
+    inner: &'a mut C,
+    lanes: [u32; 8],
+    on: bool,
+}
+impl<C: Counters> Counters for PixelCounters<'_, C> {
+    #[inline(always)]
+    fn visit(&mut self, lanes: u8) {
+        self.inner.visit(lanes);
+        if self.on {
+            for (k, c) in self.lanes.iter_mut().enumerate() {
+                *c += ((lanes >> k) & 1) as u32;
+            }
+        }
+    }
+    #[inline(always)]
+    fn split(&mut self) {
+        self.inner.split();
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_tile<T: Traversal, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    camera: &Camera,
+    stop_depth: u32,
+    y0: u32,
+    index: &mut [u32],
+    depth: &mut [f32],
+    cost: &mut [u32],
+    counters: &mut C,
+) {
+    let w = camera.width;
+    let rows = (index.len() as u32) / w;
+    for by in (0..rows).step_by(2) {
+        for bx in (0..w).step_by(4) {
+            let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0 };
+            for k in 0..8u32 {
+                let (x, y) = (bx + (k & 3), by + (k >> 2));
+                if x < w && y < rows {
+                    rays.dirs[k as usize] = camera.ray_dir(x, y0 + y);
+                    rays.valid |= 1 << k;
+                }
+            }
+            let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
+            let hits = T::trace(store, &rays, stop_depth, &mut pc);
+            for k in 0..8u32 {
+                if rays.valid & (1 << k) != 0 {
+                    let (x, y) = (bx + (k & 3), by + (k >> 2));
+                    let p = (y * w + x) as usize;
+                    index[p] = hits[k as usize].node;
+                    if !depth.is_empty() {
+                        depth[p] = hits[k as usize].t;
+                    }
+                    if !cost.is_empty() {
+                        cost[p] = pc.lanes[k as usize];
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,451 @@
+//! The thesis's single-ray octree traversal (section 2.1, appendix A.1.1–A.1.2).
+//!
+//! The ray is clipped to the root cube, giving the segment [a, b]; both ends go to
+//! voxel space, where the root is [−1, 1]³ and each node splits at its centre
+//! planes. An explicit stack holds (node, depth, tin, tout), the segment
+//! parameters where the ray enters and leaves the node. For a node:
+//!
+//! * sign masks A and B of p_in and p_out against the three centre planes (bit set
+//!   = below the plane; x = 4, y = 2, z = 1) are the child indices where the
+//!   segment enters and leaves the node (figure 2.4);
+//! * C = A XOR B marks the planes the segment crosses inside the node, and is the
+//!   write mask over plane parameters initialised to FLT_MAX, so planes not
+//!   crossed sort last and parallel segments need no special case;
+//! * the sort bits P_first and P_last name the first and last plane crossed; the
+//!   children visited are A, A ⊕ P_first, B ⊕ P_last, B (as many as crossings + 1),
+//!   pushed back to front so they pop front to back.
+//!
+//! Where the pseudocode has typos, this follows the text: p_in interpolates with
+//! t_in (A.1.1 line 16 has t_out), the segment is a + t(b − a), and the one-crossing
+//! case pushes (t_first, t_out) for B.
+//!
+//! Three additions make it numerically robust, none of which changes a
+//! well-conditioned ray's result: points are interpolated as a + t·(b − a), so a
+//! segment lying in a plane stays exactly in it; direction components too small to
+//! invert are flushed to zero (the segment moves less than 10⁻²⁰ of the root on that
+//! axis); and crossing parameters are clamped into [t_in, t_out], so a child's
+//! segment never leaves its parent's and rounding cannot open a gap between siblings.
+//! A point on a splitting plane belongs to the child above it (the sign of +0 is
+//! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
+
+use super::{clip_root, Counters, Hit, RayPacket, Traversal};
+use crate::octree::{NodeStore, RootCube, NIL, NOT_RESIDENT};
+use glam::Vec3;
+
+/// The single-ray traversal, applied to each lane of a packet in turn.
+pub struct Scalar;
+
+/// Deep enough for 21 levels: a node replaces itself by at most four children.
+pub(crate) const STACK_SIZE: usize = 3 * crate::util::morton::MAX_LEVELS as usize + 4;
+
+/// Direction components below this are flushed to zero before inversion.
+pub(crate) const TINY: f32 = 1e-20;
+
+/// Depth marking a stack entry that stands in for a non-resident child: it is
+/// popped as a hit on its parent, the deepest resident level.
+pub(crate) const STAND_IN: u32 = u32::MAX;
+
+/// The root cube in voxel space.
+const VOXEL_ROOT: RootCube = RootCube { min: Vec3::NEG_ONE, size: 2.0 };
+
+/// A ray's segment through the root cube, in voxel space.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Segment {
+    /// Entry point a (voxel space).
+    pub a: [f32; 3],
+    /// b − a, tiny components flushed to zero.
+    pub d: [f32; 3],
+    /// 1 / d (±∞ where d is zero; never used there, as no plane is crossed).
+    pub inv: [f32; 3],
+    /// World-space ray parameter of a, and of b minus that of a.
+    pub t0: f32,
+    pub len: f32,
+}
+
+impl Segment {
+    /// Moves the ray to voxel space and clips it to the root there. Working
+    /// relative to the root's corner rather than in world space keeps precision
+    /// when world coordinates are large next to the octree (a world-space entry
+    /// point would round to the coordinates' ulp).
+    #[inline(always)]
+    pub fn new(cube: &RootCube, origin: Vec3, dir: Vec3) -> Option<Segment> {
+        let s = 2.0 / cube.size;
+        let o = (origin - cube.min) * s - Vec3::ONE;
+        let dv = dir * s;
+        let (t0, t1) = clip_root(&VOXEL_ROOT, o, dv)?;
+        let a = (o + dv * t0).to_array();
+        let b = (o + dv * t1).to_array();
+        let mut d = [0.0f32; 3];
+        let mut inv = [0.0f32; 3];
+        for k in 0..3 {
+            let dk = b[k] - a[k];
+            d[k] = if dk.abs() < TINY { 0.0 } else { dk };
+            inv[k] = 1.0 / d[k];
+        }
+        Some(Segment { a, d, inv, t0, len: t1 - t0 })
+    }
+
+    /// World distance of segment parameter `t`.
+    #[inline(always)]
+    pub fn world_t(&self, t: f32) -> f32 {
+        self.t0 + t * self.len
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Entry {
+    node: u32,
+    depth: u32,
+    tin: f32,
+    tout: f32,
+}
+
+/// Traces one ray (thesis TRACERAY); `stop_depth` is the depth at which the
+/// traversal returns a node (a leaf or the deepest resident node returns earlier).
+#[inline]
+pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    if store.is_empty() {
+        return Hit::MISS;
+    }
+    let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
+        return Hit::MISS;
+    };
+    let mut stack = [Entry { node: 0, depth: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
+    stack[0] = Entry { node: 0, depth: 0, tin: 0.0, tout: 1.0 };
+    let mut sp = 1usize;
+    while sp > 0 {
+        sp -= 1;
+        let Entry { node, depth, tin, tout } = stack[sp];
+        counters.visit(1);
+        let tn = store.traversal(node);
+        if depth >= stop_depth || tn.is_leaf() {
+            return Hit { node, t: seg.world_t(tin) };
+        }
+        let pl = tn.planes;
+        let (a, d, inv) = (seg.a, seg.d, seg.inv);
+        // p_in, p_out and their sign masks against the centre planes.
+        let pin = [a[0] + tin * d[0], a[1] + tin * d[1], a[2] + tin * d[2]];
+        let pout = [a[0] + tout * d[0], a[1] + tout * d[1], a[2] + tout * d[2]];
+        let ma = (((pin[0] < pl[0]) as usize) << 2)
+            | (((pin[1] < pl[1]) as usize) << 1)
+            | (pin[2] < pl[2]) as usize;
+        let mb = (((pout[0] < pl[0]) as usize) << 2)
+            | (((pout[1] < pl[1]) as usize) << 1)
+            | (pout[2] < pl[2]) as usize;
+        let mc = ma ^ mb;
+        // Plane parameters, written only where C says the plane is crossed.
+        let cross = |axis: usize, bit: usize| -> f32 {
+            if mc & bit != 0 {
+                ((pl[axis] - a[axis]) * inv[axis]).max(tin).min(tout)
+            } else {
+                f32::MAX
+            }
+        };
+        let tx = cross(0, 4);
+        let ty = cross(1, 2);
+        let tz = cross(2, 1);
+        let isc = mc.count_ones();
+        // Sort bits (thesis COMPARE-RAYS): later equalities win, which fixes ties.
+        let tmin = tx.min(ty).min(tz);
+        let tmax = tx.max(ty).max(tz);
+        let tmid = tx.min(ty).max(tx.max(ty).min(tz));
+        let mut pfirst = 4usize;
+        if tmin == ty {
+            pfirst = 2;
+        }
+        if tmin == tz {
+            pfirst = 1;
+        }
+        let mut plast = 1usize;
+        if tmax == ty {
+            plast = 2;
+        }
+        if tmax == tx {
+            plast = 4;
+        }
+        // PUSH-CHILD-NODES: back to front.
+        let mut push = |slot: usize, t_in: f32, t_out: f32| {
+            let child = tn.children[slot];
+            if child == NIL {
+                return;
+            }
+            stack[sp] = if child == NOT_RESIDENT {
+                Entry { node, depth: STAND_IN, tin: t_in, tout: t_out }
+            } else {
+                Entry { node: child, depth: depth + 1, tin: t_in, tout: t_out }
+            };
+            sp += 1;
+        };
+        match isc {
+            3 => {
+                push(mb, tmax, tout);
+                push(mb ^ plast, tmid, tmax);
+                push(ma ^ pfirst, tmin, tmid);
+                push(ma, tin, tmin);
+            }
+            2 => {
+                push(mb, tmid, tout);
+                push(ma ^ pfirst, tmin, tmid);
+                push(ma, tin, tmin);
+            }
+            1 => {
+                push(mb, tmin, tout);
+                push(ma, tin, tmin);
+            }
+            _ => push(ma, tin, tout),
+        }
+    }
+    Hit::MISS
+}
+
+impl Traversal for Scalar {
+    const NAME: &'static str = "scalar";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        for (k, hit) in out.iter_mut().enumerate() {
+            if rays.valid & (1 << k) != 0 {
+                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, counters);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::Octree;
+    use crate::traverse::testing::*;
+    use crate::traverse::trace_one;
+
+    fn hit(t: &Octree, o: Vec3, d: Vec3) -> Hit {
+        trace_one::<Scalar, _>(t, o, d, t.levels)
+    }
+
+    fn assert_agrees(t: &Octree, stop: u32, rays: &[(Vec3, Vec3)], what: &str) {
+        let bad = check_against_reference::<Scalar, _>(t, stop, rays);
+        assert!(
+            bad.is_empty(),
+            "{what}: {} of {} rays disagree with the reference, e.g. {:?}",
+            bad.len(),
+            rays.len(),
+            &bad[..bad.len().min(3)]
+        );
+    }
+
+    fn node_at(t: &Octree, depth: u32, c: [u32; 3]) -> u32 {
+        t.cells().iter().position(|&x| x == (depth, c)).expect("cell exists") as u32
+    }
+
+    #[test]
+    fn a_million_random_rays_agree_with_the_reference() {
+        let mut rng = Rng(1);
+        let mut total = 0;
+        for i in 0..100 {
+            let levels = 3 + (i % 5) as u32;
+            let root = RootCube {
+                min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()),
+                size: 0.5 + 3.0 * rng.f32(),
+            };
+            let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
+            let rays = random_rays(&mut rng, &root, 10_000);
+            total += rays.len();
+            assert_agrees(&t, levels, &rays, &format!("tree {i}"));
+        }
+        assert_eq!(total, 1_000_000);
+    }
+
+    #[test]
+    fn hard_cases_agree_with_the_reference() {
+        let mut rng = Rng(2);
+        for (i, &levels) in [2u32, 3, 4, 5, 6].iter().enumerate() {
+            let root = RootCube { min: Vec3::new(-1.0, 0.0, 2.0), size: 2.0 };
+            let t = random_tree(&mut rng, root, levels, 12, 1 + i as u32 % 2);
+            let rays = hard_rays(&mut rng, &root, levels, 40_000);
+            assert_agrees(&t, levels, &rays, &format!("{levels} levels"));
+        }
+    }
+
+    #[test]
+    fn deep_trees_of_16_to_21_levels_agree() {
+        let mut rng = Rng(3);
+        for &levels in &[16u32, 18, 21] {
+            let root = RootCube { min: Vec3::new(-3.0, -3.0, -3.0), size: 6.0 };
+            // Blocks large enough that their intersections exceed the f32 tolerance.
+            let block = 1u32 << levels.saturating_sub(17);
+            let t = random_tree(&mut rng, root, levels, 3, block.max(8));
+            let mut rays = random_rays(&mut rng, &root, 20_000);
+            rays.extend(hard_rays(&mut rng, &root, levels, 20_000));
+            assert_agrees(&t, levels, &rays, &format!("{levels} levels"));
+            // Stopping early on a deep tree returns that depth's nodes.
+            assert_agrees(&t, 9, &rays[..5000], &format!("{levels} levels, stop 9"));
+        }
+    }
+
+    #[test]
+    fn very_large_and_very_small_coordinates_agree() {
+        let mut rng = Rng(4);
+        for &(min, size) in
+            &[(1.0e6f32, 1.0e-1f32), (-3.0e7, 1.0e3), (0.0, 1.0e20), (1.0e-20, 1.0e-18), (-5.0e-30, 1.0e-28)]
+        {
+            let root = RootCube { min: Vec3::splat(min), size };
+            let t = random_tree(&mut rng, root, 5, 10, 2);
+            let mut rays = random_rays(&mut rng, &root, 20_000);
+            rays.extend(hard_rays(&mut rng, &root, 5, 20_000));
+            assert_agrees(&t, 5, &rays, &format!("root at {min}, size {size}"));
+        }
+    }
+
+    #[test]
+    fn stop_depth_returns_nodes_of_that_depth() {
+        let mut rng = Rng(5);
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
+        let t = random_tree(&mut rng, root, 6, 20, 1);
+        let rays = random_rays(&mut rng, &root, 20_000);
+        for stop in 0..6 {
+            assert_agrees(&t, stop, &rays, &format!("stop {stop}"));
+            for &(o, d) in &rays[..2000] {
+                let h = trace_one::<Scalar, _>(&t, o, d, stop);
+                if h.is_hit() {
+                    assert_eq!(t.traversal[h.node as usize].depth as u32, stop);
+                }
+            }
+        }
+    }
+
+    /// Root [0, 4]³, two levels: cells of edge 1.
+    fn pair() -> (Octree, u32, u32) {
+        let root = RootCube { min: Vec3::ZERO, size: 4.0 };
+        let t = tree_from_coords(root, 2, &[[1, 1, 1], [2, 1, 1]]);
+        let a = node_at(&t, 2, [1, 1, 1]);
+        let b = node_at(&t, 2, [2, 1, 1]);
+        (t, a, b)
+    }
+
+    #[test]
+    fn a_ray_in_a_splitting_plane_sees_the_cell_above_it() {
+        let (t, _, b) = pair();
+        // x = 2 is the root's centre plane, A's high face and B's low face.
+        for d in [Vec3::Y, Vec3::new(0.0, 1.0, -0.0), Vec3::new(-0.0, 1.0, 0.0)] {
+            assert_eq!(hit(&t, Vec3::new(2.0, -1.0, 1.5), d), Hit { node: b, t: 2.0 });
+        }
+        // In two splitting planes at once (x = 2 and z = 2): cells above are empty.
+        assert_eq!(hit(&t, Vec3::new(2.0, -1.0, 2.0), Vec3::Y), Hit::MISS);
+    }
+
+    #[test]
+    fn axis_parallel_rays_with_signed_zeros_are_exact() {
+        let (t, a, b) = pair();
+        for d in [Vec3::new(-1.0, -0.0, 0.0), Vec3::new(-1.0, 0.0, -0.0), Vec3::NEG_X] {
+            assert_eq!(hit(&t, Vec3::new(5.0, 1.5, 1.5), d), Hit { node: b, t: 2.0 });
+        }
+        for d in [Vec3::new(1.0, -0.0, -0.0), Vec3::X] {
+            assert_eq!(hit(&t, Vec3::new(-1.0, 1.25, 1.75), d), Hit { node: a, t: 2.0 });
+        }
+        // Along the shared edge line y = 1 of both cells, from -x: A first.
+        assert_eq!(hit(&t, Vec3::new(-1.0, 1.0, 1.5), Vec3::X), Hit { node: a, t: 2.0 });
+    }
+
+    #[test]
+    fn origins_inside_voxels_and_at_the_centre_hit_at_zero() {
+        let (t, a, b) = pair();
+        let mut rng = Rng(6);
+        for _ in 0..1000 {
+            let d = rng.dir();
+            assert_eq!(hit(&t, Vec3::new(1.3, 1.7, 1.1), d), Hit { node: a, t: 0.0 });
+            assert_eq!(hit(&t, Vec3::new(2.0, 1.0, 1.0), d), Hit { node: b, t: 0.0 }, "on B's corner");
+        }
+        // At the root's exact centre the cell above every plane holds the origin.
+        let root = RootCube { min: Vec3::ZERO, size: 4.0 };
+        let c = tree_from_coords(root, 2, &[[2, 2, 2], [0, 0, 0]]);
+        let above = node_at(&c, 2, [2, 2, 2]);
+        for _ in 0..1000 {
+            assert_eq!(hit(&c, Vec3::splat(2.0), rng.dir()), Hit { node: above, t: 0.0 });
+        }
+    }
+
+    #[test]
+    fn origin_on_the_root_surface_and_grazing_rays() {
+        let root = RootCube { min: Vec3::ZERO, size: 4.0 };
+        let t = tree_from_coords(root, 2, &[[0, 0, 0], [3, 3, 3]]);
+        let low = node_at(&t, 2, [0, 0, 0]);
+        let high = node_at(&t, 2, [3, 3, 3]);
+        // Starting on the root's surface face inside a voxel's face.
+        assert_eq!(hit(&t, Vec3::new(0.0, 0.5, 0.5), Vec3::X), Hit { node: low, t: 0.0 });
+        assert_eq!(hit(&t, Vec3::new(4.0, 3.5, 3.5), Vec3::NEG_X), Hit { node: high, t: 0.0 });
+        // Grazing the root's low face z = 0 along +x: inside the closed root box,
+        // and the cells on that face are above the plane z = 0.
+        assert_eq!(hit(&t, Vec3::new(-1.0, 0.5, 0.0), Vec3::X), Hit { node: low, t: 1.0 });
+        // Grazing the max faces: the top cells hold their max faces too.
+        assert_eq!(hit(&t, Vec3::new(-1.0, 3.5, 4.0), Vec3::X), Hit { node: high, t: 4.0 });
+        assert_eq!(hit(&t, Vec3::new(-1.0, 4.0, 4.0), Vec3::X), Hit { node: high, t: 4.0 });
+        // Just outside: a miss.
+        assert_eq!(hit(&t, Vec3::new(-1.0, 0.5, -1e-6), Vec3::X), Hit::MISS);
+    }
+
+    #[test]
+    fn a_closed_wall_is_never_leaked_through() {
+        let mut rng = Rng(7);
+        for &levels in &[3u32, 5, 8] {
+            let n = 1u32 << levels;
+            let root = RootCube { min: Vec3::new(-1.0, -1.0, -1.0), size: 2.0 };
+            let (lo, hi) = (n / 8, n - 1 - n / 8);
+            let t = shell_tree(root, levels, lo, hi);
+            let mut rays = Vec::new();
+            for _ in 0..30_000 {
+                // Origins strictly inside the shell: random points and lattice points.
+                let c = if rng.below(2) == 0 {
+                    [0; 3].map(|_| (lo + 1) as f32 + rng.f32() * (hi - lo - 1) as f32)
+                } else {
+                    [0; 3].map(|_| (lo + 1 + rng.below((hi - lo - 1) as u64) as u32) as f32)
+                };
+                let o = grid_point(&root, levels, c);
+                let d = match rng.below(4) {
+                    0 => rng.dir(),
+                    1 => [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z]
+                        [rng.below(6) as usize],
+                    2 => Vec3::new(
+                        [1.0, -1.0][rng.below(2) as usize],
+                        [1.0, -1.0][rng.below(2) as usize],
+                        [1.0, -1.0, 0.0][rng.below(3) as usize],
+                    )
+                    .normalize(),
+                    // Aimed exactly at a lattice point of the wall (an edge or corner).
+                    _ => {
+                        let mut w = [0; 3].map(|_| (lo + rng.below((hi - lo + 2) as u64) as u32) as f32);
+                        w[rng.below(3) as usize] =
+                            if rng.below(2) == 0 { lo as f32 } else { (hi + 1) as f32 };
+                        (grid_point(&root, levels, w) - o).normalize()
+                    }
+                };
+                rays.push((o, d));
+            }
+            for &(o, d) in &rays {
+                assert!(hit(&t, o, d).is_hit(), "{levels} levels: ray from {o} along {d} escaped the shell");
+            }
+            assert_agrees(&t, levels, &rays[..5000], &format!("shell, {levels} levels"));
+        }
+    }
+
+    #[test]
+    fn empty_tree_and_missing_rays() {
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
+        let empty = tree_from_coords(root, 3, &[]);
+        assert_eq!(hit(&empty, Vec3::splat(-1.0), Vec3::ONE.normalize()), Hit::MISS);
+        let (t, _, _) = pair();
+        assert_eq!(hit(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::NEG_X), Hit::MISS, "pointing away");
+        assert_eq!(hit(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::ZERO), Hit::MISS, "no direction");
+    }
+}

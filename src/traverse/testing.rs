@@ -1,0 +1,246 @@
+//! Test support shared by the traversal tests, the packet cross-checks and the
+//! benches: seeded random octrees, the hard-case ray sets, and the comparison
+//! of a traversal with the f64 [`reference`](super::reference).
+
+use super::reference::Reference;
+use super::{trace_one, Hit, Traversal};
+use crate::octree::{build_from_voxels, NodeStore, Octree, RootCube, Voxel};
+use crate::util::morton::path_key;
+use glam::{DVec3, Vec3};
+
+/// SplitMix64: small, seeded, good enough for test data.
+#[derive(Clone, Debug)]
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n.max(1)
+    }
+    /// A uniformly distributed unit vector.
+    pub fn dir(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.f32(), self.f32(), self.f32()) * 2.0 - Vec3::ONE;
+            let l = v.length_squared();
+            if l > 1e-4 && l <= 1.0 {
+                return v / l.sqrt();
+            }
+        }
+    }
+}
+
+fn voxel(x: u32, y: u32, z: u32, levels: u32, i: u32) -> Voxel {
+    Voxel {
+        key: path_key(x, y, z, levels),
+        color: [(i * 37) as u8, (i * 11) as u8, 200],
+        normal: [0.0, 0.0, 1.0],
+    }
+}
+
+/// Builds a tree from voxel coordinates (deduplicated).
+pub fn tree_from_coords(root: RootCube, levels: u32, coords: &[[u32; 3]]) -> Octree {
+    let mut v: Vec<Voxel> =
+        coords.iter().enumerate().map(|(i, c)| voxel(c[0], c[1], c[2], levels, i as u32)).collect();
+    v.sort_by_key(|v| v.key);
+    v.dedup_by_key(|v| v.key);
+    build_from_voxels(root, levels, &v)
+}
+
+/// A random sparse tree: `blocks` solid cubes of `block`³ voxels at random places.
+pub fn random_tree(rng: &mut Rng, root: RootCube, levels: u32, blocks: usize, block: u32) -> Octree {
+    let n = 1u32 << levels;
+    let block = block.min(n);
+    let mut coords = Vec::new();
+    for _ in 0..blocks {
+        let o = [0; 3].map(|_| rng.below((n - block + 1) as u64) as u32);
+        for dx in 0..block {
+            for dy in 0..block {
+                for dz in 0..block {
+                    coords.push([o[0] + dx, o[1] + dy, o[2] + dz]);
+                }
+            }
+        }
+    }
+    tree_from_coords(root, levels, &coords)
+}
+
+/// A closed shell: every voxel on the surface of the cube [lo, hi]³ (voxel coords).
+pub fn shell_tree(root: RootCube, levels: u32, lo: u32, hi: u32) -> Octree {
+    let mut coords = Vec::new();
+    for x in lo..=hi {
+        for y in lo..=hi {
+            for z in lo..=hi {
+                if [x, y, z].iter().any(|&c| c == lo || c == hi) {
+                    coords.push([x, y, z]);
+                }
+            }
+        }
+    }
+    tree_from_coords(root, levels, &coords)
+}
+
+/// World position of voxel-grid coordinate `c` (may be fractional).
+pub fn grid_point(root: &RootCube, levels: u32, c: [f32; 3]) -> Vec3 {
+    root.min + Vec3::from(c) * (root.size / (1u64 << levels) as f32)
+}
+
+/// The hard cases of the foundation's tests, for a tree's root cube: axis-parallel
+/// rays with +0 and −0 components, rays lying in splitting planes, rays through
+/// node edges and corners, origins inside the tree, inside a voxel, on the root's
+/// surface and at its centre, rays grazing the root box.
+pub fn hard_rays(rng: &mut Rng, root: &RootCube, levels: u32, count: usize) -> Vec<(Vec3, Vec3)> {
+    let n = (1u32 << levels) as f32;
+    let mut out = Vec::with_capacity(count);
+    let axes = [Vec3::X, Vec3::Y, Vec3::Z];
+    while out.len() < count {
+        let kind = rng.below(9);
+        // A grid point on cell boundaries (edges, corners) or a random point.
+        let lattice = |rng: &mut Rng| [0; 3].map(|_| rng.below(n as u64 + 1) as f32);
+        let ray = match kind {
+            // Axis-parallel, signed zeros in the other components, origin outside.
+            0 => {
+                let a = rng.below(3) as usize;
+                let s = if rng.below(2) == 0 { 1.0 } else { -1.0 };
+                let mut d = [if rng.below(2) == 0 { 0.0 } else { -0.0 }; 3];
+                d[a] = s;
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                c[a] = if s > 0.0 { -1.0 } else { n + 1.0 };
+                (grid_point(root, levels, c), Vec3::from(d))
+            }
+            // Lying in a splitting plane: origin on a lattice plane, direction in it.
+            1 => {
+                let a = rng.below(3) as usize;
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                c[a] = rng.below(n as u64 + 1) as f32;
+                let mut d = rng.dir().to_array();
+                d[a] = if rng.below(2) == 0 { 0.0 } else { -0.0 };
+                (grid_point(root, levels, c), Vec3::from(d).normalize())
+            }
+            // Through node corners: from a lattice point along a lattice diagonal.
+            2 => {
+                let c = lattice(rng);
+                let d = Vec3::new(
+                    [1.0, -1.0][rng.below(2) as usize],
+                    [1.0, -1.0][rng.below(2) as usize],
+                    [1.0, -1.0, 0.0][rng.below(3) as usize],
+                );
+                (grid_point(root, levels, c), d.normalize())
+            }
+            // Through edges: origin on an edge line, direction in a coordinate plane.
+            3 => {
+                let mut c = lattice(rng);
+                c[rng.below(3) as usize] = rng.f32() * n;
+                (grid_point(root, levels, c), rng.dir())
+            }
+            // Origin inside the tree at a random point, or inside a voxel.
+            4 => (grid_point(root, levels, [0; 3].map(|_| rng.f32() * n)), rng.dir()),
+            // Origin exactly on the root box's surface.
+            5 => {
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                c[rng.below(3) as usize] = if rng.below(2) == 0 { 0.0 } else { n };
+                (grid_point(root, levels, c), rng.dir())
+            }
+            // Origin exactly at the root's centre, random or axis direction.
+            6 => {
+                let d = if rng.below(2) == 0 { rng.dir() } else { axes[rng.below(3) as usize] * -1.0 };
+                (root.center(), d)
+            }
+            // Grazing the root box: along a face or an edge, from outside.
+            7 => {
+                let a = rng.below(3) as usize;
+                let b = (a + 1 + rng.below(2) as usize) % 3;
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                c[a] = -2.0;
+                c[b] = if rng.below(2) == 0 { 0.0 } else { n };
+                (grid_point(root, levels, c), axes[a])
+            }
+            // Random ray from outside.
+            _ => {
+                let o = root.center() + rng.dir() * root.size * (1.0 + 2.0 * rng.f32());
+                let target = grid_point(root, levels, [0; 3].map(|_| rng.f32() * n));
+                (o, (target - o).normalize())
+            }
+        };
+        // Quantised coordinates can make an aimed ray's target its origin.
+        if ray.1.is_finite() && ray.1.length() > 0.5 {
+            out.push(ray);
+        }
+    }
+    out
+}
+
+/// Random rays: origins outside the root and inside it, aimed through it.
+pub fn random_rays(rng: &mut Rng, root: &RootCube, count: usize) -> Vec<(Vec3, Vec3)> {
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let ray = if rng.below(4) == 0 {
+            (root.min + Vec3::new(rng.f32(), rng.f32(), rng.f32()) * root.size, rng.dir())
+        } else {
+            let o = root.center() + rng.dir() * root.size * (0.9 + 3.0 * rng.f32());
+            let target = root.min + Vec3::new(rng.f32(), rng.f32(), rng.f32()) * root.size;
+            (o, (target - o).normalize())
+        };
+        if ray.1.is_finite() && ray.1.length() > 0.5 {
+            out.push(ray);
+        }
+    }
+    out
+}
+
+/// Distance tolerance for comparing f32 traversal with the f64 reference: a few
+/// ulps of the scene's coordinates, divided by the smallest non-zero direction
+/// component, since a plane crossing's parameter is that ill-conditioned when the
+/// ray runs nearly parallel to the plane (inherent in f32, not a traversal flaw).
+pub fn tolerance(root: &RootCube, origin: Vec3, dir: Vec3) -> f64 {
+    let scale = root.size as f64 + (origin - root.center()).length() as f64;
+    let min_component = dir.abs().to_array().into_iter().filter(|&c| c > 0.0).fold(1.0f32, f32::min) as f64;
+    1e-6 * scale / min_component
+}
+
+/// A disagreement between a traversal and the reference.
+#[derive(Clone, Debug)]
+pub struct Mismatch {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub hit: Hit,
+    pub first_solid: f64,
+}
+
+/// Casts every ray with `T` and returns the rays the reference rejects.
+pub fn check_against_reference<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    stop_depth: u32,
+    rays: &[(Vec3, Vec3)],
+) -> Vec<Mismatch> {
+    use rayon::prelude::*;
+    let reference = Reference::new(store, stop_depth);
+    let root = store.root_cube();
+    rays.par_iter()
+        .filter_map(|&(o, d)| {
+            let hit = trace_one::<T, S>(store, o, d, stop_depth);
+            let tol = tolerance(&root, o, d);
+            let v = reference.verdict(o.as_dvec3(), d.as_dvec3(), tol);
+            (!v.accepts(hit.node, hit.t, tol)).then_some(Mismatch {
+                origin: o,
+                dir: d,
+                hit,
+                first_solid: v.first_solid,
+            })
+        })
+        .collect()
+}
+
+/// Double-precision direction helper for tests that build reference rays.
+pub fn dvec(v: Vec3) -> DVec3 {
+    v.as_dvec3()
+}
