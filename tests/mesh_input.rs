@@ -14,10 +14,7 @@ macro_rules! data {
 }
 
 fn load(path: &str) -> Mesh {
-    assert!(
-        Path::new(path).is_file(),
-        "reference model {path} is missing"
-    );
+    assert!(Path::new(path).is_file(), "reference model {path} is missing");
     Mesh::load(Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -25,10 +22,7 @@ fn load(path: &str) -> Mesh {
 fn ply_gz_counts(path: &str) -> (usize, usize) {
     let mut text = String::new();
     let file = std::fs::File::open(path).unwrap();
-    flate2::read::GzDecoder::new(file)
-        .take(4096)
-        .read_to_string(&mut text)
-        .ok();
+    flate2::read::GzDecoder::new(file).take(4096).read_to_string(&mut text).ok();
     let count = |name: &str| {
         text.lines()
             .find_map(|l| l.strip_prefix(&format!("element {name} ")))
@@ -48,10 +42,7 @@ fn bunny_obj() {
     assert!(mesh.materials.is_empty() && mesh.triangle_materials.is_empty());
     let (lo, hi) = mesh.bounds();
     let extent = hi - lo;
-    assert!(
-        extent.min_element() > 0.0 && extent.max_element() < 1e4,
-        "{lo} {hi}"
-    );
+    assert!(extent.min_element() > 0.0 && extent.max_element() < 1e4, "{lo} {hi}");
     let cube = mesh.root_cube();
     assert!((cube.size - extent.max_element()).abs() < 1e-6);
     assert!(cube.min.cmple(lo).all() && (cube.min + Vec3::splat(cube.size)).cmpge(hi).all());
@@ -63,10 +54,7 @@ fn spider_obj_textures_with_backslash_paths() {
     assert_eq!(mesh.triangles.len(), 1368);
     assert_eq!(mesh.materials.len(), 5);
     for m in &mesh.materials {
-        let t = m
-            .texture
-            .as_ref()
-            .unwrap_or_else(|| panic!("{} has no texture", m.name));
+        let t = m.texture.as_ref().unwrap_or_else(|| panic!("{} has no texture", m.name));
         assert!(t.width > 0 && t.texels.len() == (t.width * t.height) as usize);
     }
     let skin = mesh.materials.iter().find(|m| m.name == "Skin").unwrap();
@@ -82,20 +70,13 @@ fn spider_obj_textures_with_backslash_paths() {
     let mut differs_from_kd = 0;
     for (t, tri) in mesh.triangles.iter().enumerate() {
         let m = &mesh.materials[mesh.triangle_materials[t] as usize];
-        let uv = tri
-            .iter()
-            .map(|&i| mesh.texcoords[i as usize])
-            .sum::<glam::Vec2>()
-            / 3.0;
+        let uv = tri.iter().map(|&i| mesh.texcoords[i as usize]).sum::<glam::Vec2>() / 3.0;
         let c = mesh.color_at(t, bary);
         assert_eq!(c, m.texture.as_ref().unwrap().sample(uv));
         let kd = m.diffuse.map(|x| (x * 255.0).round() as u8);
         differs_from_kd += usize::from(c != kd);
     }
-    assert!(
-        differs_from_kd > mesh.triangles.len() / 2,
-        "{differs_from_kd}"
-    );
+    assert!(differs_from_kd > mesh.triangles.len() / 2, "{differs_from_kd}");
 }
 
 #[test]
@@ -124,8 +105,5 @@ fn dragon_full_ply_gz_loads() {
         mesh.triangles.len(),
         elapsed
     );
-    assert_eq!(
-        (mesh.positions.len(), mesh.triangles.len()),
-        ply_gz_counts(path)
-    );
+    assert_eq!((mesh.positions.len(), mesh.triangles.len()), ply_gz_counts(path));
 }

@@ -15,11 +15,8 @@ use std::sync::Arc;
 
 /// Diffuse colour of a material without `Kd`: the same grey as a surface with no
 /// material at all, so a bare `newmtl` does not change how a model looks.
-const DEFAULT_DIFFUSE: [f32; 3] = [
-    DEFAULT_COLOR[0] as f32 / 255.0,
-    DEFAULT_COLOR[1] as f32 / 255.0,
-    DEFAULT_COLOR[2] as f32 / 255.0,
-];
+const DEFAULT_DIFFUSE: [f32; 3] =
+    [DEFAULT_COLOR[0] as f32 / 255.0, DEFAULT_COLOR[1] as f32 / 255.0, DEFAULT_COLOR[2] as f32 / 255.0];
 
 /// Loads an OBJ file, printing warnings (missing MTL or textures) to stderr.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
@@ -32,10 +29,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
 }
 
 /// Like [`load`], but collects the warnings instead of printing them.
-pub(crate) fn load_with_warnings(
-    path: &Path,
-    warnings: &mut Vec<String>,
-) -> Result<Mesh, MeshError> {
+pub(crate) fn load_with_warnings(path: &Path, warnings: &mut Vec<String>) -> Result<Mesh, MeshError> {
     let err = |msg: String| MeshError::new(path, msg);
     let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read file: {e}")))?;
     let text = String::from_utf8(bytes).map_err(|e| {
@@ -51,12 +45,8 @@ pub(crate) fn load_with_warnings(
     // each material can find the directory its texture paths are relative to.
     let libs: RefCell<Vec<(PathBuf, usize)>> = RefCell::new(Vec::new());
     let lib_warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
+    let options =
+        tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |mtl: &Path| {
         let full = obj_dir.join(normalize_relative(&mtl.to_string_lossy()));
         let loaded = std::fs::read_to_string(&full)
@@ -64,12 +54,9 @@ pub(crate) fn load_with_warnings(
             .and_then(|mtl_text| {
                 let (clean, notes) = sanitize_mtl(&mtl_text);
                 for n in notes {
-                    lib_warnings
-                        .borrow_mut()
-                        .push(format!("{}: {n}", full.display()));
+                    lib_warnings.borrow_mut().push(format!("{}: {n}", full.display()));
                 }
-                tobj::load_mtl_buf(&mut clean.as_bytes())
-                    .map_err(|e| format!("not a valid MTL file: {e}"))
+                tobj::load_mtl_buf(&mut clean.as_bytes()).map_err(|e| format!("not a valid MTL file: {e}"))
             });
         match loaded {
             Ok((materials, names)) => {
@@ -77,10 +64,9 @@ pub(crate) fn load_with_warnings(
                 Ok((materials, names))
             }
             Err(msg) => {
-                lib_warnings.borrow_mut().push(format!(
-                    "{}: {msg}; the mesh is loaded without its materials",
-                    full.display()
-                ));
+                lib_warnings
+                    .borrow_mut()
+                    .push(format!("{}: {msg}; the mesh is loaded without its materials", full.display()));
                 libs.borrow_mut().push((full, 0));
                 Err(tobj::LoadError::OpenFileFailed)
             }
@@ -106,10 +92,7 @@ pub(crate) fn load_with_warnings(
         })
         .collect();
 
-    let mut mesh = Mesh {
-        source: path.to_string_lossy().into_owned(),
-        ..Default::default()
-    };
+    let mut mesh = Mesh { source: path.to_string_lossy().into_owned(), ..Default::default() };
     for model in &models {
         append_model(&mut mesh, model, materials.len(), warnings);
     }
@@ -127,28 +110,18 @@ pub(crate) fn load_with_warnings(
     Ok(mesh)
 }
 
-fn append_model(
-    mesh: &mut Mesh,
-    model: &tobj::Model,
-    n_materials: usize,
-    warnings: &mut Vec<String>,
-) {
+fn append_model(mesh: &mut Mesh, model: &tobj::Model, n_materials: usize, warnings: &mut Vec<String>) {
     let m = &model.mesh;
     let base = mesh.positions.len();
     let nv = m.positions.len() / 3;
-    mesh.positions.extend(
-        m.positions
-            .chunks_exact(3)
-            .map(|p| Vec3::new(p[0], p[1], p[2])),
-    );
+    mesh.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
     // tobj appends attributes only for face vertices that have them, so a model
     // mixing faces with and without `vt` yields a misaligned array; such
     // attributes cannot be attributed to vertices and are dropped.
     if !m.texcoords.is_empty() {
         if m.texcoords.len() == nv * 2 {
             mesh.texcoords.resize(base, Vec2::ZERO);
-            mesh.texcoords
-                .extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
+            mesh.texcoords.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
         } else {
             warnings.push(format!(
                 "{}: object '{}' gives texture coordinates for only some face vertices; ignoring them",
@@ -165,18 +138,13 @@ fn append_model(
         );
     }
     let first_tri = mesh.triangles.len();
-    mesh.triangles.extend(
-        m.indices
-            .chunks_exact(3)
-            .map(|t| [t[0], t[1], t[2]].map(|i| i + base as u32)),
-    );
+    mesh.triangles.extend(m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]].map(|i| i + base as u32)));
     let material = match m.material_id {
         Some(id) if id < n_materials => id as u32,
         _ => u32::MAX,
     };
     mesh.triangle_materials.resize(first_tri, u32::MAX);
-    mesh.triangle_materials
-        .resize(mesh.triangles.len(), material);
+    mesh.triangle_materials.resize(mesh.triangles.len(), material);
 }
 
 fn convert_material(
@@ -188,11 +156,9 @@ fn convert_material(
     let texture = m.diffuse_texture.as_deref().and_then(|spec| {
         let file = texture_file_name(spec);
         let full = dir.join(normalize_relative(file));
-        let entry = cache.entry(full.clone()).or_insert_with(|| {
-            Texture::load(&full)
-                .map(Arc::new)
-                .map_err(|e| e.to_string())
-        });
+        let entry = cache
+            .entry(full.clone())
+            .or_insert_with(|| Texture::load(&full).map(Arc::new).map_err(|e| e.to_string()));
         match entry {
             Ok(t) => Some(Arc::clone(t)),
             Err(e) => {
@@ -204,11 +170,7 @@ fn convert_material(
             }
         }
     });
-    Material {
-        name: m.name.clone(),
-        diffuse: m.diffuse.unwrap_or(DEFAULT_DIFFUSE),
-        texture,
-    }
+    Material { name: m.name.clone(), diffuse: m.diffuse.unwrap_or(DEFAULT_DIFFUSE), texture }
 }
 
 /// The file name in a `map_Kd` value. Options (`-s 1 1 1 file.png`) precede the
@@ -289,9 +251,9 @@ fn check_indices(text: &str) -> Result<(), String> {
                         if part.is_empty() {
                             continue;
                         }
-                        let i: i64 = part.parse().map_err(|_| {
-                            format!("line {line_no}: face index '{part}' is not an integer")
-                        })?;
+                        let i: i64 = part
+                            .parse()
+                            .map_err(|_| format!("line {line_no}: face index '{part}' is not an integer"))?;
                         let kind = KINDS[k];
                         if i == 0 {
                             return Err(format!(
@@ -391,10 +353,7 @@ mod tests {
         // No Kd: the untextured colour is the mesh default.
         assert_eq!(same.diffuse, DEFAULT_DIFFUSE);
         // One image behind two materials is decoded once.
-        assert!(Arc::ptr_eq(
-            tex.texture.as_ref().unwrap(),
-            same.texture.as_ref().unwrap()
-        ));
+        assert!(Arc::ptr_eq(tex.texture.as_ref().unwrap(), same.texture.as_ref().unwrap()));
         assert_eq!(mesh.triangle_materials, vec![0, 1]);
         // Near vertex 1 (uv 0,0) the texture's green shows, not Kd red.
         assert_eq!(mesh.color_at(0, Vec3::new(0.9, 0.05, 0.05)), [0, 255, 0]);
@@ -404,11 +363,7 @@ mod tests {
     #[test]
     fn missing_texture_falls_back_to_material_colour() {
         let dir = tempfile::tempdir().unwrap();
-        write(
-            dir.path(),
-            "m.mtl",
-            "newmtl tex\nKd 1 0 0\nmap_Kd gone.png\nnewmtl plain\nKd 0 0 1\n",
-        );
+        write(dir.path(), "m.mtl", "newmtl tex\nKd 1 0 0\nmap_Kd gone.png\nnewmtl plain\nKd 0 0 1\n");
         let obj = write(dir.path(), "m.obj", &square("mtllib m.mtl"));
         let mut warnings = Vec::new();
         let mesh = load_with_warnings(&obj, &mut warnings).unwrap();
@@ -435,11 +390,7 @@ mod tests {
     #[test]
     fn malformed_kd_does_not_panic() {
         let dir = tempfile::tempdir().unwrap();
-        write(
-            dir.path(),
-            "m.mtl",
-            "newmtl tex\nKd\nnewmtl plain\nKd 0.1 0.2\n",
-        );
+        write(dir.path(), "m.mtl", "newmtl tex\nKd\nnewmtl plain\nKd 0.1 0.2\n");
         let obj = write(dir.path(), "m.obj", &square("mtllib m.mtl"));
         let mut warnings = Vec::new();
         let mesh = load_with_warnings(&obj, &mut warnings).unwrap();
@@ -456,10 +407,7 @@ mod tests {
         let mesh = Mesh::load(&write(dir.path(), "g.obj", text)).unwrap();
         assert_eq!(mesh.triangles.len(), 3);
         assert_eq!(mesh.positions.len(), 7);
-        let z: Vec<f32> = mesh.triangles[2]
-            .iter()
-            .map(|&i| mesh.positions[i as usize].z)
-            .collect();
+        let z: Vec<f32> = mesh.triangles[2].iter().map(|&i| mesh.positions[i as usize].z).collect();
         assert_eq!(z, vec![1.0; 3]);
         assert!(mesh.texcoords.is_empty());
     }
@@ -475,61 +423,24 @@ mod tests {
         let e = load_err(&d.join("garbage.obj"));
         assert!(e.contains("not a valid OBJ file"), "{e}");
         let e = load_err(&write(d, "words.obj", "hello there\nthis is text\n"));
-        assert!(
-            e.contains("no vertex ('v') or face ('f') statements"),
-            "{e}"
-        );
-        let e = load_err(&write(
-            d,
-            "nan.obj",
-            "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n",
-        ));
+        assert!(e.contains("no vertex ('v') or face ('f') statements"), "{e}");
+        let e = load_err(&write(d, "nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n"));
         assert!(e.contains("non-finite coordinate"), "{e}");
-        let e = load_err(&write(
-            d,
-            "range.obj",
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
-        ));
-        assert!(
-            e.contains("line 4: face refers to vertex 7, but the file defines only 3"),
-            "{e}"
-        );
-        let e = load_err(&write(
-            d,
-            "neg.obj",
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n",
-        ));
+        let e = load_err(&write(d, "range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"));
+        assert!(e.contains("line 4: face refers to vertex 7, but the file defines only 3"), "{e}");
+        let e = load_err(&write(d, "neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n"));
         assert!(e.contains("negative (relative) vertex index -4"), "{e}");
-        let e = load_err(&write(
-            d,
-            "negvt.obj",
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/-1 2 3\nvt 0 0\n",
-        ));
+        let e = load_err(&write(d, "negvt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/-1 2 3\nvt 0 0\n"));
         assert!(e.contains("texture coordinate index -1"), "{e}");
-        let e = load_err(&write(
-            d,
-            "zero.obj",
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
-        ));
+        let e = load_err(&write(d, "zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"));
         assert!(e.contains("index 0"), "{e}");
         let e = load_err(&write(d, "noint.obj", "v 0 0 0\nf 1 x 2\n"));
         assert!(e.contains("'x' is not an integer"), "{e}");
-        let e = load_err(&write(
-            d,
-            "badv.obj",
-            "v 0 zero 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-        ));
-        assert!(
-            e.contains("not a valid OBJ file: position parse error"),
-            "{e}"
-        );
+        let e = load_err(&write(d, "badv.obj", "v 0 zero 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+        assert!(e.contains("not a valid OBJ file: position parse error"), "{e}");
         let e = load_err(&write(d, "empty.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"));
         assert!(e.contains("no triangles"), "{e}");
-        let e = load_err(&write(
-            d,
-            "flat.obj",
-            "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n",
-        ));
+        let e = load_err(&write(d, "flat.obj", "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n"));
         assert!(e.contains("zero extent"), "{e}");
     }
 }

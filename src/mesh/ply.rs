@@ -163,38 +163,25 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     let err = |msg: String| MeshError::new(path, msg);
     let file = File::open(path).map_err(|e| err(format!("cannot open file: {e}")))?;
     let mut raw = BufReader::new(file);
-    let magic = raw
-        .fill_buf()
-        .map_err(|e| err(format!("cannot read file: {e}")))?;
+    let magic = raw.fill_buf().map_err(|e| err(format!("cannot read file: {e}")))?;
     let gz_error = Rc::new(RefCell::new(None));
     let magic_is_gz = magic.starts_with(&[0x1f, 0x8b]);
     let source: Box<dyn Read> = if magic_is_gz {
-        Box::new(Tracked {
-            inner: GzDecoder::new(raw),
-            error: Rc::clone(&gz_error),
-        })
+        Box::new(Tracked { inner: GzDecoder::new(raw), error: Rc::clone(&gz_error) })
     } else {
         Box::new(raw)
     };
     let mut reader = Reader::new(BufReader::with_capacity(1 << 16, source));
     // Prefer the decompressor's complaint: the parser's would describe symptoms.
-    let parse_err = |what: &str, e: ply_rs_bw::parser::ParseError| match gz_error.borrow().as_ref()
-    {
+    let parse_err = |what: &str, e: ply_rs_bw::parser::ParseError| match gz_error.borrow().as_ref() {
         Some(g) => err(format!("gzip data corrupt: {g}")),
         None => err(format!("{what}: {e}")),
     };
 
-    let header = Parser::<Skip>::new()
-        .read_header(&mut reader)
-        .map_err(|e| parse_err("not a valid PLY file", e))?;
-    let vdef = header
-        .elements
-        .get("vertex")
-        .ok_or_else(|| err("PLY file has no 'vertex' element".into()))?;
-    let fdef = header
-        .elements
-        .get("face")
-        .ok_or_else(|| err("PLY file has no 'face' element".into()))?;
+    let header =
+        Parser::<Skip>::new().read_header(&mut reader).map_err(|e| parse_err("not a valid PLY file", e))?;
+    let vdef = header.elements.get("vertex").ok_or_else(|| err("PLY file has no 'vertex' element".into()))?;
+    let fdef = header.elements.get("face").ok_or_else(|| err("PLY file has no 'face' element".into()))?;
     for axis in ["x", "y", "z"] {
         match vdef.properties.get(axis).map(|p| &p.data_type) {
             Some(PropertyType::Scalar(_)) => {}
@@ -219,9 +206,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
             "face" => Parser::<Face>::new()
                 .read_payload_for_element(&mut reader, def, &header)
                 .map(|f| faces = Some(f)),
-            _ => Parser::<Skip>::new()
-                .read_payload_for_element(&mut reader, def, &header)
-                .map(drop),
+            _ => Parser::<Skip>::new().read_payload_for_element(&mut reader, def, &header).map(drop),
         };
         read.map_err(|e| parse_err(&format!("invalid PLY data in element '{name}'"), e))?;
         if vertices.is_some() && faces.is_some() {
@@ -237,9 +222,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         return Err(err(format!("gzip data corrupt: {g}")));
     }
     let (Some(vertices), Some(faces)) = (vertices, faces) else {
-        return Err(err(
-            "PLY data ended before the vertex and face elements".into()
-        ));
+        return Err(err("PLY data ended before the vertex and face elements".into()));
     };
 
     let n = vertices.len();
@@ -251,10 +234,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     // Reported here with the file's own vertex numbering; validate() would
     // only see the position index.
     if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
-        return Err(err(format!(
-            "vertex {i} has a non-finite coordinate ({})",
-            mesh.positions[i]
-        )));
+        return Err(err(format!("vertex {i} has a non-finite coordinate ({})", mesh.positions[i])));
     }
     if has_colors {
         mesh.colors = vertices.iter().map(|v| v.c).collect();
@@ -272,9 +252,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
                 return Err(err(format!("face {f} has a negative vertex index ({i})")));
             }
             if i as u64 >= n as u64 {
-                return Err(err(format!(
-                    "face {f} refers to vertex {i}, but the file has {n} vertices"
-                )));
+                return Err(err(format!("face {f} refers to vertex {i}, but the file has {n} vertices")));
             }
             poly.push(i as u32);
         }
@@ -287,10 +265,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         }
     }
     if skipped > 0 {
-        eprintln!(
-            "warning: {}: skipped {skipped} face(s) with fewer than 3 vertices",
-            path.display()
-        );
+        eprintln!("warning: {}: skipped {skipped} face(s) with fewer than 3 vertices", path.display());
     }
     Ok(mesh)
 }
@@ -304,10 +279,9 @@ fn check_face_list(fdef: &ElementDef) -> Result<(), String> {
         .ok_or("PLY face element has no 'vertex_indices' (or 'vertex_index') list")?;
     match &prop.data_type {
         PropertyType::List(_, t) if !matches!(t, ScalarType::Float | ScalarType::Double) => Ok(()),
-        other => Err(format!(
-            "PLY face property '{}' must be a list of integers, found {other:?}",
-            prop.name
-        )),
+        other => {
+            Err(format!("PLY face property '{}' must be a list of integers, found {other:?}", prop.name))
+        }
     }
 }
 
@@ -373,12 +347,7 @@ mod tests {
                 v.to_le_bytes()
             }
         };
-        for [x, y, z] in [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ] {
+        for [x, y, z] in [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
             out.extend(f32b(x));
             out.extend(f64b(y as f64));
             out.extend(f32b(z));
@@ -403,11 +372,7 @@ mod tests {
     #[test]
     fn ascii() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write(
-            dir.path(),
-            "a.ply",
-            ascii_square("3 0 1 2\n3 0 2 3\n", 2).as_bytes(),
-        );
+        let p = write(dir.path(), "a.ply", ascii_square("3 0 1 2\n3 0 2 3\n", 2).as_bytes());
         assert_square(&Mesh::load(&p).unwrap());
     }
 
@@ -434,11 +399,7 @@ mod tests {
     #[test]
     fn polygons_are_fan_triangulated_and_short_faces_skipped() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write(
-            dir.path(),
-            "q.ply",
-            ascii_square("4 0 1 2 3\n2 0 1\n", 2).as_bytes(),
-        );
+        let p = write(dir.path(), "q.ply", ascii_square("4 0 1 2 3\n2 0 1\n", 2).as_bytes());
         assert_square(&Mesh::load(&p).unwrap());
     }
 
@@ -456,14 +417,8 @@ mod tests {
         assert_eq!(mesh.colors, vec![[255, 0, 0], [0, 255, 0], [0, 0, 255]]);
         assert_eq!(mesh.texcoords[1], glam::Vec2::new(1.0, 0.0));
         assert!(mesh.has_varying_color());
-        assert_eq!(
-            mesh.color_at(0, glam::Vec3::new(0.0, 1.0, 0.0)),
-            [0, 255, 0]
-        );
-        assert_eq!(
-            mesh.color_at(0, glam::Vec3::new(0.5, 0.0, 0.5)),
-            [128, 0, 128]
-        );
+        assert_eq!(mesh.color_at(0, glam::Vec3::new(0.0, 1.0, 0.0)), [0, 255, 0]);
+        assert_eq!(mesh.color_at(0, glam::Vec3::new(0.5, 0.0, 0.5)), [128, 0, 128]);
     }
 
     #[test]
@@ -491,8 +446,7 @@ mod tests {
     fn corrupt_gzip() {
         let dir = tempfile::tempdir().unwrap();
         let mut gz = GzEncoder::new(Vec::new(), flate2::Compression::default());
-        gz.write_all(ascii_square("3 0 1 2\n3 0 2 3\n", 2).as_bytes())
-            .unwrap();
+        gz.write_all(ascii_square("3 0 1 2\n3 0 2 3\n", 2).as_bytes()).unwrap();
         let good = gz.finish().unwrap();
         // Garbage after a valid gzip magic number.
         let mut bad = good[..10].to_vec();
@@ -515,9 +469,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         // Vertex 2's x (each vertex is float, double, float = 16 bytes).
         let mut nan = binary_square(false);
-        let at = nan
-            .windows(HEADER_END.len())
-            .position(|w| w == HEADER_END.as_bytes());
+        let at = nan.windows(HEADER_END.len()).position(|w| w == HEADER_END.as_bytes());
         let at = at.unwrap() + HEADER_END.len() + 2 * 16;
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
         let e = load_err(&write(dir.path(), "nan.ply", &nan));
@@ -528,36 +480,14 @@ mod tests {
         // ply-rs's ASCII grammar has no NaN literal: a parse error, with the line.
         let text = ascii_square("3 0 1 2\n", 1).replace("1 1 0\n", "1 nan 0\n");
         let e = load_err(&write(dir.path(), "nan_ascii.ply", text.as_bytes()));
-        assert!(
-            e.contains("invalid PLY data in element 'vertex'") && e.contains("nan"),
-            "{e}"
-        );
-        let e = load_err(&write(
-            dir.path(),
-            "range.ply",
-            ascii_square("3 0 1 9\n", 1).as_bytes(),
-        ));
-        assert!(
-            e.contains("face 0 refers to vertex 9, but the file has 4 vertices"),
-            "{e}"
-        );
-        let e = load_err(&write(
-            dir.path(),
-            "neg.ply",
-            ascii_square("3 0 -1 2\n", 1).as_bytes(),
-        ));
+        assert!(e.contains("invalid PLY data in element 'vertex'") && e.contains("nan"), "{e}");
+        let e = load_err(&write(dir.path(), "range.ply", ascii_square("3 0 1 9\n", 1).as_bytes()));
+        assert!(e.contains("face 0 refers to vertex 9, but the file has 4 vertices"), "{e}");
+        let e = load_err(&write(dir.path(), "neg.ply", ascii_square("3 0 -1 2\n", 1).as_bytes()));
         assert!(e.contains("negative vertex index (-1)"), "{e}");
-        let e = load_err(&write(
-            dir.path(),
-            "empty.ply",
-            ascii_square("", 0).as_bytes(),
-        ));
+        let e = load_err(&write(dir.path(), "empty.ply", ascii_square("", 0).as_bytes()));
         assert!(e.contains("no triangles"), "{e}");
-        let e = load_err(&write(
-            dir.path(),
-            "word.ply",
-            ascii_square("3 0 one 2\n", 1).as_bytes(),
-        ));
+        let e = load_err(&write(dir.path(), "word.ply", ascii_square("3 0 one 2\n", 1).as_bytes()));
         assert!(e.contains("invalid PLY data in element 'face'"), "{e}");
     }
 

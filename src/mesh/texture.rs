@@ -17,11 +17,7 @@ impl Texture {
         let rgb = image.to_rgb8();
         let (width, height) = rgb.dimensions();
         let texels = rgb.pixels().map(|p| p.0).collect();
-        Texture {
-            width,
-            height,
-            texels,
-        }
+        Texture { width, height, texels }
     }
 
     /// Reads and decodes an image file (PNG or JPEG, detected from its content so
@@ -31,9 +27,8 @@ impl Texture {
             .map_err(|e| MeshError::new(path, format!("cannot open texture: {e}")))?
             .with_guessed_format()
             .map_err(|e| MeshError::new(path, format!("cannot read texture: {e}")))?;
-        let image = reader
-            .decode()
-            .map_err(|e| MeshError::new(path, format!("cannot decode texture: {e}")))?;
+        let image =
+            reader.decode().map_err(|e| MeshError::new(path, format!("cannot decode texture: {e}")))?;
         let texture = Texture::from_image(&image);
         if texture.texels.is_empty() {
             return Err(MeshError::new(path, "texture has no texels"));
@@ -87,10 +82,7 @@ mod tests {
 
         let missing = dir.path().join("missing.png");
         let e = Texture::load(&missing).unwrap_err().to_string();
-        assert!(
-            e.contains("missing.png") && e.contains("cannot open"),
-            "{e}"
-        );
+        assert!(e.contains("missing.png") && e.contains("cannot open"), "{e}");
 
         let garbage = dir.path().join("garbage.png");
         std::fs::write(&garbage, b"not an image at all").unwrap();
