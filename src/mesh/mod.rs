@@ -60,6 +60,14 @@ impl Mesh {
         Ok(mesh)
     }
 
+    /// The bundled default model (the Stanford bunny, assets/bunny.obj), compiled
+    /// into the binary so that `svocast render` works without any file.
+    pub fn bundled() -> Mesh {
+        const BUNNY: &str = include_str!("../../assets/bunny.obj");
+        let mut warnings = Vec::new();
+        obj::parse(Path::new("assets/bunny.obj"), BUNNY, &mut warnings).expect("the bundled model parses")
+    }
+
     /// Checks that the mesh can be voxelized: at least one triangle, finite
     /// coordinates, indices in range, attribute arrays of matching lengths, a
     /// bounding box of non-zero extent.

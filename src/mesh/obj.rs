@@ -38,7 +38,14 @@ pub(crate) fn load_with_warnings(path: &Path, warnings: &mut Vec<String>) -> Res
             e.utf8_error().valid_up_to()
         ))
     })?;
-    check_indices(&text).map_err(|m| err(format!("not a valid OBJ file: {m}")))?;
+    parse(path, &text, warnings)
+}
+
+/// Parses OBJ `text` as if read from `path` (material libraries and textures
+/// are resolved relative to it).
+pub(crate) fn parse(path: &Path, text: &str, warnings: &mut Vec<String>) -> Result<Mesh, MeshError> {
+    let err = |msg: String| MeshError::new(path, msg);
+    check_indices(text).map_err(|m| err(format!("not a valid OBJ file: {m}")))?;
 
     let obj_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     // (MTL path, number of materials it contributed), in tobj's merge order, so
