@@ -1,13 +1,72 @@
-//! Triangle mesh → leaf voxels → octree (thesis 3.1.2).
+//! Triangle mesh → leaf voxels → octree (thesis 3.1.2, "Voxelization of a
+//! Triangle Mesh").
 //!
-//! Two methods: [`Method::Subdivide`], the thesis's (split each triangle along its
-//! shortest median until its vertices are neighbours in voxel space, then create
-//! the three vertex voxels), and [`Method::Conservative`], every voxel a triangle
-//! touches (triangle/box overlap test), the accurate one.
-//! (Skeleton: implemented by the voxelizer work.)
+//! The grid is the mesh's root cube split into n = 2^levels cells a side; cell
+//! (x, y, z) covers [min + x·h, min + (x+1)·h) with h = size / n, and the max
+//! faces of the cube belong to the last cell (coordinates are clamped to
+//! [0, n−1]).
+//!
+//! Two methods:
+//!
+//! * [`Method::Subdivide`], the thesis's: split each triangle along its shortest
+//!   median (bisect the longest edge) until its vertices are neighbours in voxel
+//!   space, then create the three vertex voxels, coloured at the vertices'
+//!   barycentric coordinates in the original triangle. The thesis's rule is
+//!   kept: vertex voxels pairwise 26-adjacent (or equal). It does not
+//!   guarantee that every voxel the surface crosses is marked (a leaf whose
+//!   vertices sit in (0,0,0) and (1,1,0) may cross (1,0,0) unmarked), so we
+//!   checked closedness: the closed test meshes (icosphere, rotated cube,
+//!   torus at 5–7 levels, and 600 randomly rotated cubes and icospheres at
+//!   4–6 levels) never let a 6-connected flood fill of empty voxels in (see
+//!   tests/voxelize_shapes.rs). A stricter rule that provably closes the
+//!   surface — vertex voxels at most two face-adjacent cells, so each leaf lies
+//!   inside its vertex cells — is available as
+//!   [`voxelize_leaves_face_adjacent`] for comparison. Subdivision also stops
+//!   once the longest edge is below h/4 (degenerate triangles, float
+//!   midpoints; with the strict rule, triangles across a grid edge never
+//!   satisfy it); such a leaf marks its vertex cells plus the other cells of
+//!   their (at most 2×2×2) bounding box that it overlaps (exact test). An
+//!   explicit stack replaces recursion.
+//! * [`Method::Conservative`], every voxel whose *closed* cube overlaps the
+//!   triangle (Akenine-Möller's separating-axis test, in f64 grid units with the
+//!   cube grown by [`BOX_EPS`] = 10⁻⁶ voxel). Closed cubes and the epsilon make a
+//!   triangle lying exactly in a voxel face mark the voxels on *both* sides,
+//!   whatever the rounding of its coordinates; every marked voxel is within
+//!   10⁻⁶ h of the triangle. Colour is sampled at the point of the triangle
+//!   closest to the voxel centre (once per triangle for flat-coloured meshes).
+//!
+//! Merging: each triangle contributes at most one sample per voxel (a
+//! triangle's own samples in one voxel are averaged first), and a voxel touched
+//! by several triangles gets the rounded mean of their colours and the
+//! normalised mean of their face normals. Degenerate (zero-area) triangles
+//! still mark their voxels but contribute no normal; where the normals cancel,
+//! or only degenerate triangles touch the voxel, the normal is that of the
+//! lowest-indexed contributing triangle with a normal, else +z, so no voxel has
+//! a zero normal.
+//!
+//! Memory: the grid is cut into 8^d spatial chunks (d ≤ 2; 64 chunks from
+//! 6 levels on), each chunk voxelizes only the triangles whose bounds reach it
+//! and keeps only its own voxels; a chunk's path keys form one contiguous range,
+//! so the chunks, visited in key order, concatenate into the sorted output.
+//! Within a chunk triangles are processed in parallel (rayon) into 16-byte
+//! (key, triangle, colour) records, sorted, and reduced. Peak memory is the
+//! output plus the biggest chunk's records.
+
+// Per-axis index loops over [x, y, z] arrays read better than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
+mod conservative;
+mod subdivide;
+mod tribox;
+
+pub use tribox::{closest_bary, tri_box_overlap};
 
 use crate::mesh::Mesh;
 use crate::octree::{build_from_voxels, Octree, Voxel};
+use crate::util::morton::path_key;
+use glam::{DVec3, Vec3};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
 
 /// How triangles become voxels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -32,6 +91,14 @@ pub struct Options {
 /// The deepest supported tree.
 pub const MAX_LEVELS: u32 = crate::util::morton::MAX_LEVELS;
 
+/// How much (in voxels) the conservative test grows each closed cube, so that
+/// surfaces lying exactly in grid planes survive rounding.
+pub const BOX_EPS: f64 = 1e-6;
+
+/// Slack (in voxels) of the candidate ranges around the exact test: larger than
+/// [`BOX_EPS`] so that the candidates are always a superset.
+const RANGE_EPS: f64 = 1e-5;
+
 /// Errors of the voxelizer.
 #[derive(Debug, thiserror::Error)]
 pub enum VoxelizeError {
@@ -39,14 +106,243 @@ pub enum VoxelizeError {
     Levels(u32),
 }
 
+/// The voxel grid in f64 grid units (1 = one voxel).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Grid {
+    min: DVec3,
+    scale: f64,
+    pub n: u32,
+    pub levels: u32,
+}
+
+impl Grid {
+    fn new(mesh: &Mesh, levels: u32) -> Grid {
+        let root = mesh.root_cube();
+        let n = 1u32 << levels;
+        Grid {
+            min: root.min.as_dvec3(),
+            scale: n as f64 / root.size as f64,
+            n,
+            levels,
+        }
+    }
+
+    #[inline]
+    pub fn grid_point(&self, p: Vec3) -> DVec3 {
+        (p.as_dvec3() - self.min) * self.scale
+    }
+
+    #[inline]
+    pub fn cell(&self, v: DVec3) -> [u32; 3] {
+        let hi = (self.n - 1) as f64;
+        [0, 1, 2].map(|k| v[k].floor().clamp(0.0, hi) as u32)
+    }
+
+    #[inline]
+    pub fn key(&self, c: [u32; 3]) -> u64 {
+        path_key(c[0], c[1], c[2], self.levels)
+    }
+
+    pub fn triangle(&self, mesh: &Mesh, t: usize) -> [DVec3; 3] {
+        mesh.triangles[t].map(|i| self.grid_point(mesh.positions[i as usize]))
+    }
+}
+
+/// An inclusive box of cells.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Region {
+    pub lo: [u32; 3],
+    pub hi: [u32; 3],
+}
+
+impl Region {
+    #[inline]
+    pub fn contains(&self, c: [u32; 3]) -> bool {
+        (0..3).all(|k| c[k] >= self.lo[k] && c[k] <= self.hi[k])
+    }
+}
+
+/// Cells whose closed cubes may meet the closed interval [lo, hi] (grid units),
+/// clamped to `[rlo, rhi]`; `None` if empty.
+#[inline]
+pub(crate) fn cell_range(lo: f64, hi: f64, rlo: u32, rhi: u32) -> Option<(u32, u32)> {
+    let a = (lo - 1.0 - RANGE_EPS).ceil().max(rlo as f64);
+    let b = (hi + RANGE_EPS).floor().min(rhi as f64);
+    (a <= b).then_some((a as u32, b as u32))
+}
+
+/// One triangle's contribution to one voxel.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rec {
+    pub key: u64,
+    pub tri: u32,
+    pub color: [u8; 3],
+}
+
 /// Leaf voxels of `mesh` at `opts.levels` in the mesh's root cube, sorted by key,
 /// unique (several triangles touching one voxel average their colour and normal).
 pub fn voxelize_leaves(mesh: &Mesh, opts: &Options) -> Result<Vec<Voxel>, VoxelizeError> {
+    voxelize_leaves_with(mesh, opts, subdivide::Stop::Thesis)
+}
+
+/// [`Method::Subdivide`] with the strict stop rule (vertex voxels at most two
+/// face-adjacent cells): every cell containing a point of the surface is marked,
+/// so closed meshes give provably 6-closed surfaces, at a higher cost.
+#[doc(hidden)]
+pub fn voxelize_leaves_face_adjacent(
+    mesh: &Mesh,
+    opts: &Options,
+) -> Result<Vec<Voxel>, VoxelizeError> {
+    let opts = Options {
+        method: Method::Subdivide,
+        ..opts.clone()
+    };
+    voxelize_leaves_with(mesh, &opts, subdivide::Stop::FaceAdjacent)
+}
+
+fn voxelize_leaves_with(
+    mesh: &Mesh,
+    opts: &Options,
+    stop: subdivide::Stop,
+) -> Result<Vec<Voxel>, VoxelizeError> {
     if opts.levels == 0 || opts.levels > MAX_LEVELS {
         return Err(VoxelizeError::Levels(opts.levels));
     }
-    let _ = mesh;
-    Ok(Vec::new())
+    if mesh.triangles.is_empty() {
+        return Ok(Vec::new());
+    }
+    let grid = Grid::new(mesh, opts.levels);
+    let varying = mesh.has_varying_color();
+    let normals: Vec<Vec3> = (0..mesh.triangles.len())
+        .into_par_iter()
+        .map(|t| mesh.face_normal(t))
+        .collect();
+
+    // Spatial chunks, in path-key order.
+    let depth = (opts.levels / 3).min(2);
+    let shift = opts.levels - depth;
+    let side = 1u32 << depth;
+    let mut chunks: Vec<(u64, [u32; 3])> = Vec::new();
+    for x in 0..side {
+        for y in 0..side {
+            for z in 0..side {
+                chunks.push((path_key(x, y, z, depth), [x, y, z]));
+            }
+        }
+    }
+    chunks.sort_unstable_by_key(|c| c.0);
+    let index_of = |c: [u32; 3]| ((c[0] * side + c[1]) * side + c[2]) as usize;
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); chunks.len()];
+    for t in 0..mesh.triangles.len() {
+        let p = grid.triangle(mesh, t);
+        let lo = p[0].min(p[1]).min(p[2]);
+        let hi = p[0].max(p[1]).max(p[2]);
+        let mut r = [(0u32, 0u32); 3];
+        for k in 0..3 {
+            let (a, b) = cell_range(lo[k], hi[k], 0, grid.n - 1).unwrap_or((0, 0));
+            r[k] = (a >> shift, b >> shift);
+        }
+        for x in r[0].0..=r[0].1 {
+            for y in r[1].0..=r[1].1 {
+                for z in r[2].0..=r[2].1 {
+                    bins[index_of([x, y, z])].push(t as u32);
+                }
+            }
+        }
+    }
+
+    let total: u64 = bins.iter().map(|b| b.len() as u64).sum();
+    let bar = if opts.progress {
+        let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "voxelizing {bar:40} {pos}/{len} triangle visits, {elapsed} (eta {eta})",
+        ) {
+            b.set_style(style);
+        }
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+
+    let mut out: Vec<Voxel> = Vec::new();
+    for &(_, c) in &chunks {
+        let tris = &bins[index_of(c)];
+        if tris.is_empty() {
+            continue;
+        }
+        let region = Region {
+            lo: c.map(|v| v << shift),
+            hi: c.map(|v| ((v + 1) << shift) - 1),
+        };
+        let parts: Vec<Vec<Rec>> = tris
+            .par_chunks(256)
+            .map_init(subdivide::Scratch::default, |scratch, part| {
+                let mut recs = Vec::new();
+                for &t in part {
+                    let t = t as usize;
+                    match opts.method {
+                        Method::Conservative => {
+                            conservative::triangle(&grid, mesh, t, &region, varying, &mut recs)
+                        }
+                        Method::Subdivide => subdivide::triangle(
+                            &grid, mesh, t, &region, varying, stop, scratch, &mut recs,
+                        ),
+                    }
+                }
+                bar.inc(part.len() as u64);
+                recs
+            })
+            .collect();
+        let mut recs: Vec<Rec> = Vec::with_capacity(parts.iter().map(|p| p.len()).sum());
+        for p in parts {
+            recs.extend_from_slice(&p);
+        }
+        // (key, tri) order makes the float sums, and so the output, deterministic.
+        recs.par_sort_unstable_by_key(|r| (r.key, r.tri));
+        merge(&recs, &normals, &mut out);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+/// Reduces records sorted by (key, tri) into voxels appended to `out`.
+fn merge(recs: &[Rec], normals: &[Vec3], out: &mut Vec<Voxel>) {
+    out.reserve(recs.len() / 2);
+    let mut i = 0;
+    while i < recs.len() {
+        let key = recs[i].key;
+        let mut sum = [0u32; 3];
+        let mut count = 0u32;
+        let mut nsum = Vec3::ZERO;
+        let mut first: Option<Vec3> = None;
+        let mut with_normal = 0u32;
+        while i < recs.len() && recs[i].key == key {
+            let r = &recs[i];
+            for k in 0..3 {
+                sum[k] += r.color[k] as u32;
+            }
+            count += 1;
+            let n = normals[r.tri as usize];
+            if n != Vec3::ZERO {
+                first.get_or_insert(n);
+                nsum += n;
+                with_normal += 1;
+            }
+            i += 1;
+        }
+        let color = sum.map(|s| ((s + count / 2) / count) as u8);
+        let len = nsum.length();
+        let normal = if with_normal > 0 && len > 1e-6 * with_normal as f32 {
+            nsum / len
+        } else {
+            first.unwrap_or(Vec3::Z)
+        };
+        out.push(Voxel {
+            key,
+            color,
+            normal: normal.to_array(),
+        });
+    }
 }
 
 /// Voxelizes `mesh` into an octree.
