@@ -15,22 +15,13 @@ use svocast::voxelize::{
 };
 
 fn mesh(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Mesh {
-    let m = Mesh {
-        source: "test".into(),
-        positions,
-        triangles,
-        ..Default::default()
-    };
+    let m = Mesh { source: "test".into(), positions, triangles, ..Default::default() };
     m.validate().unwrap();
     m
 }
 
 fn opts(levels: u32, method: Method) -> Options {
-    Options {
-        levels,
-        method,
-        progress: false,
-    }
+    Options { levels, method, progress: false }
 }
 
 fn cells(v: &[Voxel], levels: u32) -> HashSet<[u32; 3]> {
@@ -38,10 +29,7 @@ fn cells(v: &[Voxel], levels: u32) -> HashSet<[u32; 3]> {
 }
 
 fn check_sorted(v: &[Voxel]) {
-    assert!(
-        v.windows(2).all(|w| w[0].key < w[1].key),
-        "not sorted/unique"
-    );
+    assert!(v.windows(2).all(|w| w[0].key < w[1].key), "not sorted/unique");
     for x in v {
         let n = Vec3::from(x.normal);
         assert!((n.length() - 1.0).abs() < 1e-4, "normal {n}");
@@ -185,14 +173,7 @@ fn outside_reaches(surface: &HashSet<[u32; 3]>, levels: u32, target: [u32; 3]) -
     let mut stack = vec![(0i64, 0i64, 0i64)];
     seen[0] = true;
     while let Some((x, y, z)) = stack.pop() {
-        for (dx, dy, dz) in [
-            (1, 0, 0),
-            (-1, 0, 0),
-            (0, 1, 0),
-            (0, -1, 0),
-            (0, 0, 1),
-            (0, 0, -1),
-        ] {
+        for (dx, dy, dz) in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
             let (a, b, c) = (x + dx, y + dy, z + dz);
             if a < 0 || b < 0 || c < 0 || a >= n || b >= n || c >= n {
                 continue;
@@ -282,22 +263,12 @@ fn rotated_closed_meshes_stay_closed() {
     for seed in 0..60u32 {
         let a = seed as f32 * 0.618_034;
         let q = Quat::from_euler(glam::EulerRot::XYZ, a * 3.1, a * 5.7, a * 2.3);
-        let base = if seed % 2 == 0 {
-            rotated_cube()
-        } else {
-            icosphere(2)
-        };
-        let m = mesh(
-            base.positions.iter().map(|&p| q * p).collect(),
-            base.triangles.clone(),
-        );
+        let base = if seed % 2 == 0 { rotated_cube() } else { icosphere(2) };
+        let m = mesh(base.positions.iter().map(|&p| q * p).collect(), base.triangles.clone());
         for levels in [4, 5, 6] {
             let inside = cell_of(to_grid(&m, levels, m.root_cube().center()), levels);
             let o = opts(levels, Method::Subdivide);
-            for v in [
-                voxelize_leaves(&m, &o).unwrap(),
-                voxelize_leaves_face_adjacent(&m, &o).unwrap(),
-            ] {
+            for v in [voxelize_leaves(&m, &o).unwrap(), voxelize_leaves_face_adjacent(&m, &o).unwrap()] {
                 check_sorted(&v);
                 let s = cells(&v, levels);
                 assert!(!outside_reaches(&s, levels, inside), "seed {seed} {levels}");
@@ -321,11 +292,7 @@ fn in_unit_grid(tris: &[[Vec3; 3]]) -> Mesh {
 
 #[test]
 fn known_triangle_through_cell_centres() {
-    let t = [
-        Vec3::new(2.5, 2.5, 8.5),
-        Vec3::new(12.5, 2.5, 8.5),
-        Vec3::new(2.5, 12.5, 8.5),
-    ];
+    let t = [Vec3::new(2.5, 2.5, 8.5), Vec3::new(12.5, 2.5, 8.5), Vec3::new(2.5, 12.5, 8.5)];
     let m = in_unit_grid(&[t]);
     let mut expected: HashSet<[u32; 3]> = [[0, 0, 0], [15, 15, 15]].into();
     for x in 2..16u32 {
@@ -366,11 +333,7 @@ fn known_triangle_through_cell_centres() {
 fn triangle_in_a_grid_plane_marks_both_sides() {
     // A flat triangle: its root cube puts it exactly on the plane z = 8 (grid).
     let m = mesh(
-        vec![
-            Vec3::new(0.0, 0.0, 3.0),
-            Vec3::new(16.0, 0.0, 3.0),
-            Vec3::new(0.0, 16.0, 3.0),
-        ],
+        vec![Vec3::new(0.0, 0.0, 3.0), Vec3::new(16.0, 0.0, 3.0), Vec3::new(0.0, 16.0, 3.0)],
         vec![[0, 1, 2]],
     );
     let mut expected = HashSet::new();
@@ -386,20 +349,14 @@ fn triangle_in_a_grid_plane_marks_both_sides() {
     let v = voxelize_leaves(&m, &opts(4, Method::Conservative)).unwrap();
     assert_eq!(cells(&v, 4), expected);
     // Subdivide: half-open cells, so only the upper side.
-    let s = cells(
-        &voxelize_leaves(&m, &opts(4, Method::Subdivide)).unwrap(),
-        4,
-    );
+    let s = cells(&voxelize_leaves(&m, &opts(4, Method::Subdivide)).unwrap(), 4);
     assert!(s.iter().all(|c| c[2] == 8) && s.is_subset(&expected));
 }
 
 struct Lcg(u64);
 impl Lcg {
     fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 40) as f32 / (1u64 << 24) as f32
     }
     fn p(&mut self, s: f32) -> Vec3 {
@@ -468,14 +425,9 @@ fn conservative_matches_brute_force_and_sampling() {
             }
         }
         // Every sampled surface point's cell is marked, by both methods.
-        let sub = cells(
-            &voxelize_leaves(&m, &opts(levels, Method::Subdivide)).unwrap(),
-            levels,
-        );
-        let strict = cells(
-            &voxelize_leaves_face_adjacent(&m, &opts(levels, Method::Subdivide)).unwrap(),
-            levels,
-        );
+        let sub = cells(&voxelize_leaves(&m, &opts(levels, Method::Subdivide)).unwrap(), levels);
+        let strict =
+            cells(&voxelize_leaves_face_adjacent(&m, &opts(levels, Method::Subdivide)).unwrap(), levels);
         assert!(sub.is_subset(&got) && strict.is_subset(&got), "case {case}");
         for t in &g {
             for i in 0..=60 {
@@ -492,11 +444,7 @@ fn conservative_matches_brute_force_and_sampling() {
 }
 
 fn material(name: &str, diffuse: [f32; 3]) -> Material {
-    Material {
-        name: name.into(),
-        diffuse,
-        texture: None,
-    }
+    Material { name: name.into(), diffuse, texture: None }
 }
 
 #[test]
@@ -511,10 +459,7 @@ fn parents_average_children_end_to_end() {
         ],
         vec![[0, 1, 2], [0, 2, 3]],
     );
-    m.materials = vec![
-        material("red", [1.0, 0.0, 0.0]),
-        material("blue", [0.0, 0.0, 1.0]),
-    ];
+    m.materials = vec![material("red", [1.0, 0.0, 0.0]), material("blue", [0.0, 0.0, 1.0])];
     m.triangle_materials = vec![0, 1];
     m.validate().unwrap();
     let levels = 4;
@@ -561,33 +506,19 @@ fn texture_colours_reach_corner_voxels() {
         texels: vec![a, b, c, d], // top row a b, bottom row c d
     };
     let mut m = mesh(
-        vec![
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(0.0, 1.0, 0.0),
-        ],
+        vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)],
         vec![[0, 1, 2]],
     );
-    m.texcoords = vec![
-        Vec2::new(0.05, 0.05),
-        Vec2::new(0.95, 0.05),
-        Vec2::new(0.05, 0.95),
-    ];
-    m.materials = vec![Material {
-        name: "tex".into(),
-        diffuse: [1.0; 3],
-        texture: Some(Arc::new(tex)),
-    }];
+    m.texcoords = vec![Vec2::new(0.05, 0.05), Vec2::new(0.95, 0.05), Vec2::new(0.05, 0.95)];
+    m.materials = vec![Material { name: "tex".into(), diffuse: [1.0; 3], texture: Some(Arc::new(tex)) }];
     m.triangle_materials = vec![0];
     m.validate().unwrap();
     assert!(m.has_varying_color());
     let levels = 4;
     for method in [Method::Conservative, Method::Subdivide] {
         let v = voxelize_leaves(&m, &opts(levels, method)).unwrap();
-        let at: HashMap<[u32; 3], [u8; 3]> = v
-            .iter()
-            .map(|v| (path_key_coords(v.key, levels), v.color))
-            .collect();
+        let at: HashMap<[u32; 3], [u8; 3]> =
+            v.iter().map(|v| (path_key_coords(v.key, levels), v.color)).collect();
         let corner = |p: Vec3| at[&cell_of(to_grid(&m, levels, p), levels)];
         // v = 0 is the bottom texel row.
         assert_eq!(corner(Vec3::new(0.0, 0.0, 0.0)), c, "{method:?}");
@@ -665,9 +596,8 @@ fn timing() {
                         p.push(Vec3::new(c[0], c[1], c[2]));
                     }
                     Some("f") => {
-                        let i: Vec<u32> = it
-                            .map(|x| x.split('/').next().unwrap().parse::<u32>().unwrap() - 1)
-                            .collect();
+                        let i: Vec<u32> =
+                            it.map(|x| x.split('/').next().unwrap().parse::<u32>().unwrap() - 1).collect();
                         for k in 1..i.len() - 1 {
                             f.push([i[0], i[k], i[k + 1]]);
                         }
@@ -689,11 +619,7 @@ fn timing() {
         for method in [Method::Conservative, Method::Subdivide] {
             let t = std::time::Instant::now();
             let v = voxelize_leaves(&m, &opts(l, method)).unwrap();
-            eprintln!(
-                "levels {l} {method:?}: {} voxels in {:.2} s",
-                v.len(),
-                t.elapsed().as_secs_f64()
-            );
+            eprintln!("levels {l} {method:?}: {} voxels in {:.2} s", v.len(), t.elapsed().as_secs_f64());
         }
     }
 }

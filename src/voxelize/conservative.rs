@@ -89,11 +89,7 @@ pub(crate) fn triangle(
                     Some(f) => f,
                     None => mesh.color_at(t, closest_bary(centre, &p).as_vec3()),
                 };
-                out.push(Rec {
-                    key: grid.key(c),
-                    tri: t as u32,
-                    color,
-                });
+                out.push(Rec { key: grid.key(c), tri: t as u32, color });
             }
         }
     }

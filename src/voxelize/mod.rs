@@ -119,12 +119,7 @@ impl Grid {
     fn new(mesh: &Mesh, levels: u32) -> Grid {
         let root = mesh.root_cube();
         let n = 1u32 << levels;
-        Grid {
-            min: root.min.as_dvec3(),
-            scale: n as f64 / root.size as f64,
-            n,
-            levels,
-        }
+        Grid { min: root.min.as_dvec3(), scale: n as f64 / root.size as f64, n, levels }
     }
 
     #[inline]
@@ -189,14 +184,8 @@ pub fn voxelize_leaves(mesh: &Mesh, opts: &Options) -> Result<Vec<Voxel>, Voxeli
 /// face-adjacent cells): every cell containing a point of the surface is marked,
 /// so closed meshes give provably 6-closed surfaces, at a higher cost.
 #[doc(hidden)]
-pub fn voxelize_leaves_face_adjacent(
-    mesh: &Mesh,
-    opts: &Options,
-) -> Result<Vec<Voxel>, VoxelizeError> {
-    let opts = Options {
-        method: Method::Subdivide,
-        ..opts.clone()
-    };
+pub fn voxelize_leaves_face_adjacent(mesh: &Mesh, opts: &Options) -> Result<Vec<Voxel>, VoxelizeError> {
+    let opts = Options { method: Method::Subdivide, ..opts.clone() };
     voxelize_leaves_with(mesh, &opts, subdivide::Stop::FaceAdjacent)
 }
 
@@ -213,10 +202,7 @@ fn voxelize_leaves_with(
     }
     let grid = Grid::new(mesh, opts.levels);
     let varying = mesh.has_varying_color();
-    let normals: Vec<Vec3> = (0..mesh.triangles.len())
-        .into_par_iter()
-        .map(|t| mesh.face_normal(t))
-        .collect();
+    let normals: Vec<Vec3> = (0..mesh.triangles.len()).into_par_iter().map(|t| mesh.face_normal(t)).collect();
 
     // Spatial chunks, in path-key order.
     let depth = (opts.levels / 3).min(2);
@@ -270,10 +256,7 @@ fn voxelize_leaves_with(
         if tris.is_empty() {
             continue;
         }
-        let region = Region {
-            lo: c.map(|v| v << shift),
-            hi: c.map(|v| ((v + 1) << shift) - 1),
-        };
+        let region = Region { lo: c.map(|v| v << shift), hi: c.map(|v| ((v + 1) << shift) - 1) };
         let parts: Vec<Vec<Rec>> = tris
             .par_chunks(256)
             .map_init(subdivide::Scratch::default, |scratch, part| {
@@ -284,9 +267,9 @@ fn voxelize_leaves_with(
                         Method::Conservative => {
                             conservative::triangle(&grid, mesh, t, &region, varying, &mut recs)
                         }
-                        Method::Subdivide => subdivide::triangle(
-                            &grid, mesh, t, &region, varying, stop, scratch, &mut recs,
-                        ),
+                        Method::Subdivide => {
+                            subdivide::triangle(&grid, mesh, t, &region, varying, stop, scratch, &mut recs)
+                        }
                     }
                 }
                 bar.inc(part.len() as u64);
@@ -337,11 +320,7 @@ fn merge(recs: &[Rec], normals: &[Vec3], out: &mut Vec<Voxel>) {
         } else {
             first.unwrap_or(Vec3::Z)
         };
-        out.push(Voxel {
-            key,
-            color,
-            normal: normal.to_array(),
-        });
+        out.push(Voxel { key, color, normal: normal.to_array() });
     }
 }
 

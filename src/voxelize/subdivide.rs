@@ -55,10 +55,7 @@ pub(crate) fn triangle(
     let Scratch { stack, emitted } = scratch;
     stack.clear();
     emitted.clear();
-    stack.push(Sub {
-        p: grid.triangle(mesh, t),
-        b: [DVec3::X, DVec3::Y, DVec3::Z],
-    });
+    stack.push(Sub { p: grid.triangle(mesh, t), b: [DVec3::X, DVec3::Y, DVec3::Z] });
     while let Some(s) = stack.pop() {
         let c = s.p.map(|v| grid.cell(v));
         let mut clo = c[0];
@@ -121,14 +118,8 @@ pub(crate) fn triangle(
         let (j, k) = ((i + 1) % 3, (i + 2) % 3);
         let mp = (s.p[i] + s.p[j]) * 0.5;
         let mb = (s.b[i] + s.b[j]) * 0.5;
-        stack.push(Sub {
-            p: [s.p[i], mp, s.p[k]],
-            b: [s.b[i], mb, s.b[k]],
-        });
-        stack.push(Sub {
-            p: [mp, s.p[j], s.p[k]],
-            b: [mb, s.b[j], s.b[k]],
-        });
+        stack.push(Sub { p: [s.p[i], mp, s.p[k]], b: [s.b[i], mb, s.b[k]] });
+        stack.push(Sub { p: [mp, s.p[j], s.p[k]], b: [mb, s.b[j], s.b[k]] });
     }
     emitted.sort_unstable_by_key(|e| e.0);
     let mut i = 0;
@@ -143,10 +134,6 @@ pub(crate) fn triangle(
             n += 1;
             i += 1;
         }
-        out.push(Rec {
-            key,
-            tri: t as u32,
-            color: sum.map(|s| ((s + n / 2) / n) as u8),
-        });
+        out.push(Rec { key, tri: t as u32, color: sum.map(|s| ((s + n / 2) / n) as u8) });
     }
 }

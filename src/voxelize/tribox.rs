@@ -138,10 +138,7 @@ pub(crate) mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
         }
         fn point(&mut self, s: f64) -> DVec3 {
@@ -157,11 +154,7 @@ pub(crate) mod tests {
             // Mix of big, small and sliver triangles around a unit box.
             let s = [0.6, 2.0, 4.0][i % 3];
             let a = rng.point(s);
-            let b = if i % 7 == 0 {
-                a + rng.point(0.01)
-            } else {
-                rng.point(s)
-            };
+            let b = if i % 7 == 0 { a + rng.point(0.01) } else { rng.point(s) };
             let c = rng.point(s);
             let tri = [a, b, c];
             let sat = tri_box_overlap(DVec3::ZERO, 0.5, &tri);
@@ -184,32 +177,16 @@ pub(crate) mod tests {
     fn touching_faces_edges_and_corners_overlap() {
         let h = 0.5;
         // Triangle lying in the box's +x face plane.
-        let t = [
-            DVec3::new(0.5, -0.2, -0.2),
-            DVec3::new(0.5, 0.3, -0.2),
-            DVec3::new(0.5, 0.0, 0.3),
-        ];
+        let t = [DVec3::new(0.5, -0.2, -0.2), DVec3::new(0.5, 0.3, -0.2), DVec3::new(0.5, 0.0, 0.3)];
         assert!(tri_box_overlap(DVec3::ZERO, h, &t));
         // Touching only at a corner.
-        let t = [
-            DVec3::new(0.5, 0.5, 0.5),
-            DVec3::new(2.0, 0.5, 0.5),
-            DVec3::new(0.5, 2.0, 3.0),
-        ];
+        let t = [DVec3::new(0.5, 0.5, 0.5), DVec3::new(2.0, 0.5, 0.5), DVec3::new(0.5, 2.0, 3.0)];
         assert!(tri_box_overlap(DVec3::ZERO, h, &t));
         // Just past the corner along the diagonal.
-        let t = [
-            DVec3::new(0.6, 0.6, 0.6),
-            DVec3::new(2.0, 0.6, 0.6),
-            DVec3::new(0.6, 2.0, 3.0),
-        ];
+        let t = [DVec3::new(0.6, 0.6, 0.6), DVec3::new(2.0, 0.6, 0.6), DVec3::new(0.6, 2.0, 3.0)];
         assert!(!tri_box_overlap(DVec3::ZERO, h, &t));
         // A plane slicing near the corner but missing it: only the plane test separates.
-        let t = [
-            DVec3::new(1.6, 0.0, 0.0),
-            DVec3::new(0.0, 1.6, 0.0),
-            DVec3::new(0.0, 0.0, 1.6),
-        ];
+        let t = [DVec3::new(1.6, 0.0, 0.0), DVec3::new(0.0, 1.6, 0.0), DVec3::new(0.0, 0.0, 1.6)];
         assert!(!tri_box_overlap(DVec3::ZERO, h, &t));
         // Degenerate: a point inside, a segment through, a segment outside.
         let p = DVec3::new(0.1, 0.2, 0.3);
