@@ -87,7 +87,7 @@ pub(crate) fn parse(path: &Path, text: &str, warnings: &mut Vec<String>) -> Resu
     let mut dirs = Vec::with_capacity(tobj_materials.len());
     for (lib, count) in libs.into_inner() {
         let dir = lib.parent().unwrap_or(Path::new("")).to_path_buf();
-        dirs.extend(std::iter::repeat(dir).take(count));
+        dirs.extend(std::iter::repeat_n(dir, count));
     }
     let mut cache = HashMap::new();
     let materials: Vec<Material> = tobj_materials

@@ -22,8 +22,8 @@ pub fn average(children: &[StorageNode]) -> ([u8; 3], [f32; 3]) {
     let mut c = [0u32; 3];
     let mut s = Vec3::ZERO;
     for ch in children {
-        for k in 0..3 {
-            c[k] += ch.color[k] as u32;
+        for (sum, &v) in c.iter_mut().zip(&ch.color) {
+            *sum += v as u32;
         }
         s += Vec3::from(ch.normal);
     }

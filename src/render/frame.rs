@@ -84,7 +84,8 @@ pub fn trace_frame_with<T: Traversal, S: NodeStore + ?Sized>(
     } else {
         Box::new(std::iter::repeat_with(|| &mut [][..]))
     };
-    let work: Vec<(usize, (&mut [u32], (&mut [f32], &mut [u32])))> =
+    type TileTargets<'a> = (&'a mut [u32], (&'a mut [f32], &'a mut [u32]));
+    let work: Vec<(usize, TileTargets)> =
         frame.index.chunks_mut(tile).zip(depth_chunks.zip(cost_chunks)).enumerate().collect();
     let lanes = work
         .into_par_iter()

@@ -100,9 +100,7 @@ impl Reference {
                 // on it) the side is ambiguous in f32, so the cell is only touched.
                 let in_slab = (0..3).all(|k| {
                     let (o, lo, hi) = (origin[k], c.lo[k], c.hi[k]);
-                    if dir[k] != 0.0 {
-                        true
-                    } else if self.exact_planes && o == lo {
+                    if dir[k] != 0.0 || (self.exact_planes && o == lo) {
                         true
                     } else if self.exact_planes && o == hi {
                         c.hi_closed[k]
