@@ -2,6 +2,7 @@
 //! PFM images, timing statistics.
 
 pub mod atomic;
+pub mod mem;
 pub mod morton;
 pub mod pfm;
 pub mod stats;

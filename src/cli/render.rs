@@ -1,0 +1,221 @@
+//! `svocast render`: trace frames, shade, write the PNG and the raw targets.
+
+use super::{is_svo, voxelize_mesh, MethodArg};
+use crate::mesh::Mesh;
+use crate::octree::{file, Octree};
+use crate::render::{shade, trace_frame_with, unpack, Camera, Frame, Shading, Targets, View};
+use crate::traverse::{scalar::Scalar, Algo, Traversal};
+use crate::util::{atomic, pfm, stats};
+use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use glam::Vec3;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub(crate) enum ViewArg {
+    Shaded,
+    Normals,
+    DepthNear,
+    DepthFar,
+    Index,
+    Cost,
+}
+
+impl From<ViewArg> for View {
+    fn from(v: ViewArg) -> View {
+        match v {
+            ViewArg::Shaded => View::Shaded,
+            ViewArg::Normals => View::Normals,
+            ViewArg::DepthNear => View::DepthNear,
+            ViewArg::DepthFar => View::DepthFar,
+            ViewArg::Index => View::NodeIndex,
+            ViewArg::Cost => View::Cost,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct RenderArgs {
+    /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
+    /// Without it, the bundled Stanford bunny.
+    input: Option<PathBuf>,
+    /// Output PNG (written to a temporary name, then renamed).
+    #[arg(short, long, default_value = "render.png")]
+    output: PathBuf,
+    #[arg(long, default_value_t = 1024)]
+    width: u32,
+    #[arg(long, default_value_t = 768)]
+    height: u32,
+    /// Camera position (default: frames the model).
+    #[arg(long, value_parser = parse_vec3)]
+    eye: Option<Vec3>,
+    /// Point looked at (default: the model's centre).
+    #[arg(long, value_parser = parse_vec3)]
+    target: Option<Vec3>,
+    #[arg(long, value_parser = parse_vec3, default_value = "0,1,0")]
+    up: Vec3,
+    /// Vertical field of view, degrees.
+    #[arg(long, default_value_t = 40.0)]
+    fov: f32,
+    /// Depth at which rays stop (default: the leaves).
+    #[arg(long)]
+    stop_depth: Option<u32>,
+    /// Traversal algorithm (default: the fastest).
+    #[arg(long, value_parser = parse_algo)]
+    algo: Option<Algo>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Render this many frames and report timings.
+    #[arg(long, default_value_t = 1)]
+    frames: usize,
+    /// Octree depth when INPUT is a mesh.
+    #[arg(long, default_value_t = 9)]
+    levels: u32,
+    /// Voxelization method when INPUT is a mesh.
+    #[arg(long, value_enum, default_value_t = MethodArg::Conservative)]
+    method: MethodArg,
+    /// What the PNG shows.
+    #[arg(long, value_enum, default_value_t = ViewArg::Shaded)]
+    view: ViewArg,
+    /// Write the depth target as a PFM (distance to the node entry; +inf = miss).
+    #[arg(long)]
+    depth_out: Option<PathBuf>,
+    /// Write the node-index target as raw little-endian u32 (0xFFFFFFFF = miss).
+    #[arg(long)]
+    index_out: Option<PathBuf>,
+    /// Print one JSON object as the last line of stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{e}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!("expected three finite numbers X,Y,Z, got '{s}'")),
+    }
+}
+
+fn parse_algo(s: &str) -> Result<Algo, String> {
+    Algo::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
+        format!("unknown traversal '{s}' (one of: {})", names.join(", "))
+    })
+}
+
+/// Loads the octree a render or view names.
+pub(crate) fn load_input(
+    input: Option<&PathBuf>,
+    levels: u32,
+    method: MethodArg,
+    quiet: bool,
+) -> Result<(Octree, String)> {
+    Ok(match input {
+        Some(p) if is_svo(p) => (file::read(p)?, p.display().to_string()),
+        Some(p) => {
+            let mesh = Mesh::load(p)?;
+            (voxelize_mesh(&mesh, levels, method.into(), quiet)?.0, p.display().to_string())
+        }
+        None => (voxelize_mesh(&Mesh::bundled(), levels, method.into(), quiet)?.0, "bundled bunny".into()),
+    })
+}
+
+pub(crate) fn run(a: RenderArgs) -> Result<()> {
+    if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
+        bail!("--width and --height must be between 1 and 16384");
+    }
+    if a.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    if !(a.fov > 0.0 && a.fov < 180.0) {
+        bail!("--fov must be between 0 and 180 degrees");
+    }
+    let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, a.json)?;
+    let framed = Camera::framing(&tree.root, a.width, a.height);
+    let eye = a.eye.unwrap_or(framed.eye);
+    let target = a.target.unwrap_or(framed.target);
+    let camera = Camera::new(eye, target, a.up, a.fov, a.width, a.height);
+    if !camera.is_valid() {
+        bail!("the camera is degenerate: --eye equals --target, or --up is parallel to the view direction");
+    }
+    let stop = a.stop_depth.unwrap_or(tree.levels).min(tree.levels);
+    let algo = a.algo.unwrap_or_else(Algo::fastest);
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting worker threads")?;
+    let view: View = a.view.into();
+    // Only the targets something reads are filled.
+    let targets = Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: view.needs_cost() };
+
+    let mut frame = Frame::default();
+    let mut ms = Vec::with_capacity(a.frames);
+    pool.install(|| {
+        for _ in 0..a.frames {
+            let t = Instant::now();
+            match algo {
+                Algo::Scalar => trace_with::<Scalar>(&tree, &camera, stop, targets, &mut frame),
+            }
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    });
+    let t_shade = Instant::now();
+    let mut pixels = Vec::new();
+    let shading = Shading { view, ..Shading::default() };
+    pool.install(|| shade(&tree, &camera, &frame, &shading, &mut pixels));
+    let shade_ms = t_shade.elapsed().as_secs_f64() * 1e3;
+
+    write_png(&a.output, a.width, a.height, &pixels)?;
+    if let Some(p) = &a.depth_out {
+        pfm::write(p, a.width as usize, a.height as usize, &frame.depth)
+            .with_context(|| format!("{}", p.display()))?;
+    }
+    if let Some(p) = &a.index_out {
+        let bytes: Vec<u8> = frame.index.iter().flat_map(|i| i.to_le_bytes()).collect();
+        atomic::write_all(p, &bytes).with_context(|| format!("{}", p.display()))?;
+    }
+    let (best, median) = (stats::best(&ms), stats::median(&ms));
+    let rays = (a.width * a.height) as f64;
+    let hits = frame.hit_pixels();
+    eprintln!(
+        "{name}: {}x{} {} rays, {} at stop depth {stop}/{}, {threads} threads, {} frames: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        a.width,
+        a.height,
+        rays,
+        algo.name(),
+        tree.levels,
+        a.frames,
+        rays / median / 1e3,
+        a.output.display()
+    );
+    if a.json {
+        let j = serde_json::json!({
+            "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
+            "threads": threads, "frames": a.frames, "levels": tree.levels, "stop_depth": stop,
+            "best_ms": best, "median_ms": median, "frame_ms": ms,
+            "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
+            "eye": camera.eye.to_array(), "target": camera.target.to_array(),
+            "nodes": tree.node_count(), "runtime_bytes": tree.runtime_bytes(),
+            "depth_target": targets.depth,
+        });
+        println!("{j}");
+    }
+    Ok(())
+}
+
+fn trace_with<T: Traversal>(tree: &Octree, camera: &Camera, stop: u32, targets: Targets, frame: &mut Frame) {
+    trace_frame_with::<T, Octree>(tree, camera, stop, targets, frame)
+}
+
+fn write_png(path: &PathBuf, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
+    let rgb: Vec<u8> = pixels.iter().flat_map(|&p| unpack(p)).collect();
+    let img = image::RgbImage::from_raw(w, h, rgb).expect("buffer matches size");
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;
+    atomic::write_all(path, &bytes).with_context(|| format!("{}", path.display()))
+}

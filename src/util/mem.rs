@@ -1,0 +1,27 @@
+//! Process memory figures from /proc (Linux); `None` elsewhere.
+
+/// Peak resident set size (VmHWM) in bytes.
+pub fn peak_rss_bytes() -> Option<u64> {
+    proc_status_kb("VmHWM:").map(|kb| kb * 1024)
+}
+
+/// Current resident set size (VmRSS) in bytes.
+pub fn rss_bytes() -> Option<u64> {
+    proc_status_kb("VmRSS:").map(|kb| kb * 1024)
+}
+
+fn proc_status_kb(field: &str) -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with(field))?;
+    line[field.len()..].trim().trim_end_matches("kB").trim().parse().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn peak_is_at_least_current() {
+        if let (Some(p), Some(c)) = (super::peak_rss_bytes(), super::rss_bytes()) {
+            assert!(p >= c && c > 0);
+        }
+    }
+}
