@@ -4,7 +4,7 @@ use super::{is_svo, voxelize_mesh, MethodArg};
 use crate::mesh::Mesh;
 use crate::octree::{file, Octree};
 use crate::render::{shade, trace_frame_with, unpack, Camera, Frame, Shading, Targets, View};
-use crate::traverse::{scalar::Scalar, Algo, Traversal};
+use crate::traverse::{Algo, AlgoVisitor, Traversal};
 use crate::util::{atomic, pfm, stats};
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
@@ -158,9 +158,7 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     pool.install(|| {
         for _ in 0..a.frames {
             let t = Instant::now();
-            match algo {
-                Algo::Scalar => trace_with::<Scalar>(&tree, &camera, stop, targets, &mut frame),
-            }
+            algo.dispatch(TraceFrame { tree: &tree, camera: &camera, stop, targets, frame: &mut frame });
             ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
     });
@@ -208,8 +206,20 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-fn trace_with<T: Traversal>(tree: &Octree, camera: &Camera, stop: u32, targets: Targets, frame: &mut Frame) {
-    trace_frame_with::<T, Octree>(tree, camera, stop, targets, frame)
+/// One frame's tracing, generic over the traversal.
+struct TraceFrame<'a> {
+    tree: &'a Octree,
+    camera: &'a Camera,
+    stop: u32,
+    targets: Targets,
+    frame: &'a mut Frame,
+}
+
+impl AlgoVisitor for TraceFrame<'_> {
+    type Output = ();
+    fn visit<T: Traversal>(self) {
+        trace_frame_with::<T, Octree>(self.tree, self.camera, self.stop, self.targets, self.frame)
+    }
 }
 
 fn write_png(path: &PathBuf, w: u32, h: u32, pixels: &[u32]) -> Result<()> {

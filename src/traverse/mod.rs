@@ -116,6 +116,20 @@ impl Algo {
     pub fn fastest() -> Algo {
         Algo::Scalar
     }
+
+    /// Calls `v` with the traversal type this value names, so that callers
+    /// monomorphise their frame loops once per algorithm instead of matching.
+    pub fn dispatch<V: AlgoVisitor>(self, v: V) -> V::Output {
+        match self {
+            Algo::Scalar => v.visit::<scalar::Scalar>(),
+        }
+    }
+}
+
+/// A computation generic over the traversal, run by [`Algo::dispatch`].
+pub trait AlgoVisitor {
+    type Output;
+    fn visit<T: Traversal>(self) -> Self::Output;
 }
 
 /// Clips a ray against the root cube (closed box), returning the parameter range
