@@ -222,7 +222,7 @@ impl AlgoVisitor for TraceFrame<'_> {
     }
 }
 
-fn write_png(path: &PathBuf, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
+fn write_png(path: &std::path::Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
     let rgb: Vec<u8> = pixels.iter().flat_map(|&p| unpack(p)).collect();
     let img = image::RgbImage::from_raw(w, h, rgb).expect("buffer matches size");
     let mut bytes = Vec::new();
