@@ -17,6 +17,7 @@ pub mod cli;
 pub mod mesh;
 pub mod octree;
 pub mod render;
+pub mod store;
 pub mod traverse;
 pub mod util;
 pub mod voxelize;

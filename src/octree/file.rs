@@ -14,23 +14,26 @@
 //!                                      crc u32, reserved u32 }
 //! ```
 //!
-//! Sections: the node count per level (CRC over the section), one CRC-32 per
-//! node page (CRC over that table), and the node array itself, 16-byte
-//! [`StorageNode`]s in pages of `page_size` nodes, each page covered by its own
-//! CRC. Only storage data is stored: traversal data is rebuilt on load (thesis
-//! 3.1). The node section's `layout` says how nodes are ordered; layout 0 is
-//! breadth-first. Readers skip section kinds they do not know, so later
-//! versions add sections (the page store's SubspaceLinks) without breaking the frame.
-//! Files are written under a temporary name and renamed into place.
+//! Sections, each with a CRC-32: the node count per level; the SubspaceLink
+//! array (thesis 3.2.2, depth-first); one CRC-32 per node page; and the node
+//! array itself, 16-byte [`StorageNode`]s in pages of `page_size` nodes, each page
+//! covered by its own CRC so that a streaming reader checks just what it reads.
+//! Only storage data is stored: traversal data is rebuilt on load (thesis 3.1,
+//! 3.2.3). The node section's `layout` says how nodes are ordered (1: the
+//! SubspaceLink layout). Readers skip section kinds they do not know, so later
+//! versions can add sections without breaking the frame. Files are written
+//! under a temporary name and renamed into place.
 
 use super::{Octree, RootCube, StorageNode};
+use crate::store::SubspaceLink;
 use crate::util::atomic::AtomicFile;
 use glam::Vec3;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"SVOCAST\0";
-pub const VERSION: u32 = 1;
+/// Version 2 added the SubspaceLink section and layout to version 1's frame.
+pub const VERSION: u32 = 2;
 pub const HEADER_BYTES: usize = 64;
 pub const SECTION_BYTES: usize = 32;
 /// Nodes per page unless told otherwise (64 KiB pages).
@@ -39,9 +42,11 @@ pub const DEFAULT_PAGE_SIZE: u32 = 4096;
 pub const SECTION_LEVELS: u32 = 1;
 pub const SECTION_PAGE_CRCS: u32 = 2;
 pub const SECTION_NODES: u32 = 3;
+pub const SECTION_LINKS: u32 = 4;
 
-/// Node order in the node section.
-pub const LAYOUT_BREADTH_FIRST: u32 = 0;
+/// Node order in the node section (0 was version 1's breadth-first order).
+/// Thesis 3.2.2: breadth-first within a queue, depth-first across queues.
+pub const LAYOUT_SUBSPACE_LINKS: u32 = 1;
 
 const NODE_BYTES: usize = std::mem::size_of::<StorageNode>();
 
@@ -218,18 +223,17 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     Ok(h)
 }
 
-/// Writes `tree` to `path` atomically, in pages of `page_size` nodes.
+/// Writes `tree` to `path` atomically: nodes in the SubspaceLink layout (thesis
+/// 3.2.2) in pages of `page_size` nodes. Returns the file size.
 pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, FileError> {
     let io = |e: std::io::Error| ferr(path, format!("cannot write: {e}"));
     assert!(page_size > 0);
+    let layout = crate::store::layout(tree, page_size);
     let n = tree.storage.len() as u64;
     let pages = n.div_ceil(page_size as u64);
     let levels_bytes: Vec<u8> = tree.nodes_per_level.iter().flat_map(|c| c.to_le_bytes()).collect();
-    let node_bytes: &[u8] = bytemuck::cast_slice(&tree.storage);
-    let page_crcs: Vec<u8> = node_bytes
-        .chunks(page_size as usize * NODE_BYTES)
-        .flat_map(|p| crc32fast::hash(p).to_le_bytes())
-        .collect();
+    let link_bytes: &[u8] = bytemuck::cast_slice(&layout.links);
+    let mut page_crcs: Vec<u8> = Vec::with_capacity(pages as usize * 4);
     let mut header = Header {
         version: VERSION,
         levels: tree.levels,
@@ -246,21 +250,33 @@ pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, FileErro
                 crc: crc32fast::hash(&levels_bytes),
             },
             Section {
-                kind: SECTION_PAGE_CRCS,
+                kind: SECTION_LINKS,
                 layout: 0,
                 offset: 0,
-                length: page_crcs.len() as u64,
-                crc: crc32fast::hash(&page_crcs),
+                length: link_bytes.len() as u64,
+                crc: crc32fast::hash(link_bytes),
             },
+            Section { kind: SECTION_PAGE_CRCS, layout: 0, offset: 0, length: pages * 4, crc: 0 },
             Section {
                 kind: SECTION_NODES,
-                layout: LAYOUT_BREADTH_FIRST,
+                layout: LAYOUT_SUBSPACE_LINKS,
                 offset: 0,
-                length: node_bytes.len() as u64,
+                length: n * NODE_BYTES as u64,
                 crc: 0,
             },
         ],
     };
+    // Nodes stream through one page-sized buffer, in the layout's order.
+    let mut page_buf: Vec<StorageNode> = Vec::with_capacity(page_size as usize);
+    let mut node_bytes_out: Vec<u8> = Vec::with_capacity(n as usize * NODE_BYTES);
+    for chunk in layout.order.chunks(page_size as usize) {
+        page_buf.clear();
+        page_buf.extend(chunk.iter().map(|&old| tree.storage[old as usize]));
+        let bytes: &[u8] = bytemuck::cast_slice(&page_buf);
+        page_crcs.extend_from_slice(&crc32fast::hash(bytes).to_le_bytes());
+        node_bytes_out.extend_from_slice(bytes);
+    }
+    header.sections[2].crc = crc32fast::hash(&page_crcs);
     let mut offset = header.bytes();
     for s in header.sections.iter_mut() {
         s.offset = offset;
@@ -269,102 +285,155 @@ pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, FileErro
     let mut f = AtomicFile::create(path).map_err(io)?;
     f.write_all(&encode_header(&header)).map_err(io)?;
     f.write_all(&levels_bytes).map_err(io)?;
+    f.write_all(link_bytes).map_err(io)?;
     f.write_all(&page_crcs).map_err(io)?;
-    f.write_all(node_bytes).map_err(io)?;
+    f.write_all(&node_bytes_out).map_err(io)?;
     f.commit().map_err(io)?;
     Ok(offset)
 }
 
-/// Reads a whole `.svo` file, checking every checksum, and rebuilds the
-/// traversal data.
-pub fn read(path: &Path) -> Result<Octree, FileError> {
-    let mut f = std::fs::File::open(path).map_err(|e| ferr(path, format!("cannot open: {e}")))?;
-    let len = f.metadata().map_err(|e| ferr(path, format!("cannot read: {e}")))?.len();
-    let h = read_header(&mut f, path, len)?;
-    let mut section = |kind: u32, name: &str| -> Result<(Section, Vec<u8>), FileError> {
-        let s = *h.section(kind).ok_or_else(|| ferr(path, format!("file damaged: no {name} section")))?;
-        let mut buf = vec![0u8; s.length as usize];
-        f.seek(SeekFrom::Start(s.offset))
-            .and_then(|_| f.read_exact(&mut buf))
-            .map_err(|e| ferr(path, format!("cannot read {name}: {e}")))?;
-        Ok((s, buf))
-    };
-    let (ls, levels_bytes) = section(SECTION_LEVELS, "level counts")?;
-    if crc32fast::hash(&levels_bytes) != ls.crc || levels_bytes.len() != 8 * (h.levels as usize + 1) {
-        return Err(ferr(
-            path,
-            format!(
-                "file damaged: level counts (bytes {}..{}) fail their checksum",
-                ls.offset,
-                ls.offset + ls.length
-            ),
-        ));
+/// An open, checked `.svo` file: header, level counts, SubspaceLinks and page
+/// checksums are read and verified on open; node pages are read on demand.
+pub struct SvoFile {
+    pub path: std::path::PathBuf,
+    pub header: Header,
+    pub nodes_per_level: Vec<u64>,
+    pub links: Vec<SubspaceLink>,
+    page_crcs: Vec<u32>,
+    nodes: Section,
+    file: std::fs::File,
+    pub disk_bytes: u64,
+}
+
+impl SvoFile {
+    pub fn open(path: &Path) -> Result<SvoFile, FileError> {
+        let mut file = std::fs::File::open(path).map_err(|e| ferr(path, format!("cannot open: {e}")))?;
+        let len = file.metadata().map_err(|e| ferr(path, format!("cannot read: {e}")))?.len();
+        let h = read_header(&mut file, path, len)?;
+        let mut section = |kind: u32, name: &str| -> Result<(Section, Vec<u8>), FileError> {
+            let s = *h.section(kind).ok_or_else(|| ferr(path, format!("file damaged: no {name} section")))?;
+            let mut buf = vec![0u8; s.length as usize];
+            file.seek(SeekFrom::Start(s.offset))
+                .and_then(|_| file.read_exact(&mut buf))
+                .map_err(|e| ferr(path, format!("cannot read {name}: {e}")))?;
+            if crc32fast::hash(&buf) != s.crc {
+                return Err(ferr(
+                    path,
+                    format!(
+                        "file damaged: {name} (bytes {}..{}) fail their checksum",
+                        s.offset,
+                        s.offset + s.length
+                    ),
+                ));
+            }
+            Ok((s, buf))
+        };
+        let (_, levels_bytes) = section(SECTION_LEVELS, "level counts")?;
+        if levels_bytes.len() != 8 * (h.levels as usize + 1) {
+            return Err(ferr(path, "file damaged: level count table has the wrong size"));
+        }
+        let nodes_per_level: Vec<u64> =
+            levels_bytes.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
+        if nodes_per_level.iter().sum::<u64>() != h.node_count {
+            return Err(ferr(path, "file damaged: level counts do not add up to the node count"));
+        }
+        let (_, crc_bytes) = section(SECTION_PAGE_CRCS, "page checksums")?;
+        if crc_bytes.len() as u64 != 4 * h.page_count {
+            return Err(ferr(path, "file damaged: page checksum table has the wrong size"));
+        }
+        let page_crcs =
+            crc_bytes.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
+        let (_, link_bytes) = section(SECTION_LINKS, "subspace links")?;
+        if link_bytes.len() % std::mem::size_of::<SubspaceLink>() != 0 {
+            return Err(ferr(path, "file damaged: subspace link table has the wrong size"));
+        }
+        let links: Vec<SubspaceLink> = bytemuck::pod_collect_to_vec(&link_bytes);
+        let nodes = *h.section(SECTION_NODES).ok_or_else(|| ferr(path, "file damaged: no node section"))?;
+        if nodes.layout != LAYOUT_SUBSPACE_LINKS {
+            return Err(ferr(path, format!("unsupported node layout {}", nodes.layout)));
+        }
+        if nodes.length != h.node_count * NODE_BYTES as u64 {
+            return Err(ferr(path, "file damaged: node section length disagrees with the node count"));
+        }
+        if h.version >= 2 {
+            crate::store::load::check_links(&links, h.node_count)
+                .map_err(|m| ferr(path, format!("file damaged: {m}")))?;
+        }
+        Ok(SvoFile {
+            path: path.to_path_buf(),
+            header: h,
+            nodes_per_level,
+            links,
+            page_crcs,
+            nodes,
+            file,
+            disk_bytes: len,
+        })
     }
-    let nodes_per_level: Vec<u64> =
-        levels_bytes.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
-    if nodes_per_level.iter().sum::<u64>() != h.node_count {
-        return Err(ferr(path, "file damaged: level counts do not add up to the node count"));
+
+    /// Node index range of `page`.
+    pub fn page_nodes(&self, page: u64) -> std::ops::Range<u64> {
+        let ps = self.header.page_size as u64;
+        page * ps..((page + 1) * ps).min(self.header.node_count)
     }
-    let (cs, crc_bytes) = section(SECTION_PAGE_CRCS, "page checksums")?;
-    if crc32fast::hash(&crc_bytes) != cs.crc || crc_bytes.len() as u64 != 4 * h.page_count {
-        return Err(ferr(
-            path,
-            format!(
-                "file damaged: page checksum table (bytes {}..{}) fails its checksum",
-                cs.offset,
-                cs.offset + cs.length
-            ),
-        ));
-    }
-    let (ns, node_bytes) = section(SECTION_NODES, "nodes")?;
-    if ns.layout != LAYOUT_BREADTH_FIRST {
-        return Err(ferr(path, format!("unsupported node layout {}", ns.layout)));
-    }
-    if ns.length != h.node_count * NODE_BYTES as u64 {
-        return Err(ferr(path, "file damaged: node section length disagrees with the node count"));
-    }
-    let page_bytes = h.page_size as usize * NODE_BYTES;
-    for (p, (page, crc)) in node_bytes.chunks(page_bytes).zip(crc_bytes.chunks_exact(4)).enumerate() {
-        if crc32fast::hash(page) != u32::from_le_bytes(crc.try_into().unwrap()) {
-            let start = ns.offset + (p * page_bytes) as u64;
+
+    /// Reads `page` into `out` (resized to the page's node count), checking its
+    /// checksum; a damaged page is an error saying which and where.
+    pub fn read_page(&mut self, page: u64, out: &mut Vec<StorageNode>) -> Result<(), FileError> {
+        let r = self.page_nodes(page);
+        let start = self.nodes.offset + r.start * NODE_BYTES as u64;
+        let len = ((r.end - r.start) as usize) * NODE_BYTES;
+        let mut bytes = vec![0u8; len];
+        let path = self.path.clone();
+        self.file
+            .seek(SeekFrom::Start(start))
+            .and_then(|_| self.file.read_exact(&mut bytes))
+            .map_err(|e| ferr(&path, format!("cannot read page {page}: {e}")))?;
+        if self.page_crcs.get(page as usize).copied() != Some(crc32fast::hash(&bytes)) {
             return Err(ferr(
-                path,
+                &path,
                 format!(
-                    "file damaged: page {p} (nodes {}..{}, bytes {start}..{}) fails its checksum",
-                    p as u64 * h.page_size as u64,
-                    p as u64 * h.page_size as u64 + (page.len() / NODE_BYTES) as u64,
-                    start + page.len() as u64
+                    "file damaged: page {page} (nodes {}..{}, bytes {start}..{}) fails its checksum",
+                    r.start,
+                    r.end,
+                    start + len as u64
                 ),
             ));
         }
+        out.clear();
+        out.extend(bytemuck::pod_collect_to_vec::<u8, StorageNode>(&bytes));
+        Ok(())
     }
-    let storage: Vec<StorageNode> = bytemuck::pod_collect_to_vec(&node_bytes);
-    check_structure(&storage, &nodes_per_level).map_err(|m| ferr(path, format!("file damaged: {m}")))?;
-    let traversal = Octree::traversal_from_storage(&storage);
-    Ok(Octree { root: h.root, levels: h.levels, storage, traversal, nodes_per_level })
+
+    /// Reads every page, checking every checksum.
+    pub fn read_all_storage(&mut self) -> Result<Vec<StorageNode>, FileError> {
+        let mut all = Vec::with_capacity(self.header.node_count as usize);
+        let mut page = Vec::new();
+        for p in 0..self.header.page_count {
+            self.read_page(p, &mut page)?;
+            all.extend_from_slice(&page);
+        }
+        Ok(all)
+    }
 }
 
-/// Checks that breadth-first child masks describe exactly the stored nodes, so a
-/// file that passes its checksums but was written wrongly cannot make the loader
-/// index out of bounds.
-fn check_structure(storage: &[StorageNode], per_level: &[u64]) -> Result<(), String> {
-    let mut start = 0u64;
-    for (d, &count) in per_level.iter().enumerate() {
-        let level = &storage[start as usize..(start + count) as usize];
-        let children: u64 = level.iter().map(|n| n.child_mask.count_ones() as u64).sum();
-        let next = per_level.get(d + 1).copied().unwrap_or(0);
-        if children != next {
-            return Err(format!("depth {d} nodes name {children} children but depth {} holds {next}", d + 1));
-        }
-        if level.iter().any(|n| !Vec3::from(n.normal).is_finite()) {
-            return Err(format!("a node at depth {d} has a non-finite normal"));
-        }
-        start += count;
+/// Reads a whole `.svo` file, checking every checksum, and builds the
+/// traversal data for every SubspaceLink (the full load).
+pub fn read(path: &Path) -> Result<Octree, FileError> {
+    let mut f = SvoFile::open(path)?;
+    let storage = f.read_all_storage()?;
+    let damaged = |m: String| ferr(path, format!("file damaged: {m}"));
+    if storage.iter().any(|n| !Vec3::from(n.normal).is_finite()) {
+        return Err(damaged("a node has a non-finite normal".into()));
     }
-    if per_level.first() != Some(&1) && !storage.is_empty() {
-        return Err("the root level must hold one node".into());
-    }
-    Ok(())
+    let traversal = crate::store::load::link_all(&storage, &f.links).map_err(damaged)?;
+    Ok(Octree {
+        root: f.header.root,
+        levels: f.header.levels,
+        storage,
+        traversal,
+        nodes_per_level: f.nodes_per_level,
+    })
 }
 
 #[cfg(test)]
@@ -394,6 +463,7 @@ mod tests {
         let bytes = write(&t, &p, 64).unwrap();
         assert_eq!(std::fs::metadata(&p).unwrap().len(), bytes);
         let back = read(&p).unwrap();
+        let t = crate::store::relayout(&t, 64);
         assert_eq!(back.storage, t.storage);
         assert_eq!(back.traversal, t.traversal);
         assert_eq!(back.nodes_per_level, t.nodes_per_level);
