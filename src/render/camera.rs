@@ -69,6 +69,38 @@ impl Camera {
         Vec3::new(f.x + sx * r.x + sy * u.x, f.y + sx * r.y + sy * u.y, f.z + sx * r.z + sy * u.z).normalize()
     }
 
+    /// The view frustum as five inward-facing planes (n, d), n·x + d ≥ 0 inside:
+    /// left, right, top, bottom, and the plane through the eye facing forward.
+    pub fn frustum_planes(&self) -> [[f32; 4]; 5] {
+        let (f, r, u) = (self.forward, self.right, self.true_up);
+        let (a, t) = (self.tan_half * self.aspect, self.tan_half);
+        let normals = [(f - a * r).cross(u), u.cross(f + a * r), (f + t * u).cross(r), r.cross(f - t * u), f];
+        normals.map(|n| {
+            let n = n.normalize();
+            [n.x, n.y, n.z, -n.dot(self.eye)]
+        })
+    }
+
+    /// Edge length of a pixel's footprint at distance `z` (for level of detail).
+    pub fn pixel_footprint(&self, z: f32) -> f32 {
+        2.0 * z * self.tan_half / self.height as f32
+    }
+
+    /// The depth at which one node covers about one pixel at distance `z`
+    /// (thesis 4.2): the smallest d with edge(d) ≤ the pixel footprint.
+    pub fn lod_depth(&self, root: &RootCube, levels: u32, z: f32) -> u32 {
+        let fp = self.pixel_footprint(z.max(0.0));
+        if fp.is_nan() || fp <= 0.0 {
+            return levels;
+        }
+        let d = (root.size / fp).log2().ceil();
+        if d.is_nan() {
+            levels
+        } else {
+            d.clamp(0.0, levels as f32) as u32
+        }
+    }
+
     pub fn forward(&self) -> Vec3 {
         self.forward
     }
@@ -98,5 +130,28 @@ mod tests {
         // Pixel (0,0) centre: sx = (2·0.125 − 1)·1·2 = −1.5, sy = 0.5.
         let want = Vec3::new(-1.5, 0.5, -1.0).normalize();
         assert!((tl - want).length() < 1e-6);
+    }
+
+    #[test]
+    fn frustum_contains_every_pixel_ray_and_not_what_is_behind() {
+        let c = Camera::new(Vec3::new(1.0, 2.0, 3.0), Vec3::new(-2.0, 0.5, 0.0), Vec3::Y, 50.0, 64, 32);
+        let planes = c.frustum_planes();
+        let inside = |p: Vec3| planes.iter().all(|q| Vec3::new(q[0], q[1], q[2]).dot(p) + q[3] >= -1e-4);
+        for (x, y) in [(0, 0), (63, 31), (10, 20), (63, 0)] {
+            assert!(inside(c.eye + c.ray_dir(x, y) * 7.0));
+        }
+        assert!(!inside(c.eye - c.forward() * 2.0));
+        assert!(!inside(c.eye + (c.forward() + c.right() * 5.0) * 3.0));
+    }
+
+    #[test]
+    fn lod_depth_gives_about_a_node_per_pixel() {
+        let c = Camera::new(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 90.0, 100, 100);
+        let root = RootCube { min: Vec3::splat(-1.0), size: 2.0 };
+        // At z = 1 a pixel is 0.02 wide: 2/2^7 = 0.0156 is the first edge below it.
+        assert_eq!(c.lod_depth(&root, 12, 1.0), 7);
+        assert_eq!(c.lod_depth(&root, 5, 1.0), 5);
+        assert_eq!(c.lod_depth(&root, 12, 1e9), 0);
+        assert_eq!(c.lod_depth(&root, 12, 0.0), 12);
     }
 }

@@ -5,9 +5,15 @@
 pub mod layout;
 pub mod link;
 pub mod load;
+pub mod pages;
+pub mod resident;
+pub mod stream;
 
 pub use layout::{layout, Layout};
 pub use link::SubspaceLink;
+pub use pages::Snapshot;
+pub use resident::{Request, Step, Store};
+pub use stream::Streamer;
 
 use crate::octree::Octree;
 

@@ -1,0 +1,118 @@
+//! Virtual pages (thesis 3.2.1): node memory is a pool of fixed-size page slots,
+//! and a page table maps a node's page to its slot:
+//!
+//! ```text
+//! pageindex   = pagetable[nodeindex / pagesize]
+//! nodepointer = base + pageindex·pagesize + nodeindex mod pagesize
+//! ```
+//!
+//! Storage data and traversal data share the table and have their own base. A
+//! published [`Snapshot`] (table + pools) is immutable as far as readers can tell:
+//! the loader only ever writes slots that no published table references, and
+//! frees a slot only after every snapshot that referenced it is gone.
+
+use crate::octree::{NodeStore, RootCube, StorageNode, TraversalNode};
+use std::cell::UnsafeCell;
+use std::sync::Arc;
+
+/// A page table entry for a page that is not resident.
+pub const NOT_LOADED: u32 = u32::MAX;
+
+/// Bytes a resident page costs (storage + traversal data).
+pub fn page_bytes(page_size: u32) -> u64 {
+    page_size as u64 * (std::mem::size_of::<StorageNode>() + std::mem::size_of::<TraversalNode>()) as u64
+}
+
+/// Fixed-capacity node memory divided into page slots.
+pub struct Pool<T> {
+    cells: Box<[UnsafeCell<T>]>,
+}
+
+// SAFETY: readers only read slots reachable from a published table; the single
+// loader writes only slots no published table references (see module docs), so
+// no slot is read and written at once.
+unsafe impl<T: Send + Sync> Sync for Pool<T> {}
+unsafe impl<T: Send> Send for Pool<T> {}
+
+impl<T: Copy + bytemuck::Zeroable> Pool<T> {
+    pub fn new(slots: usize, page_size: u32) -> Self {
+        let n = slots * page_size as usize;
+        // Zeroed memory is mapped lazily, so an unused budget costs no RSS.
+        let b: Box<[T]> = bytemuck::zeroed_slice_box(n);
+        // SAFETY: UnsafeCell<T> is repr(transparent) over T.
+        let cells = unsafe { Box::from_raw(Box::into_raw(b) as *mut [UnsafeCell<T>]) };
+        Pool { cells }
+    }
+
+    #[inline(always)]
+    pub(crate) fn get(&self, i: usize) -> &T {
+        // SAFETY: see the Sync impl; `i` is in a slot of a published table.
+        unsafe { &*self.cells[i].get() }
+    }
+
+    /// Mutable access to element `i` of a slot that no published table holds.
+    ///
+    /// # Safety
+    /// The caller (the loader) guarantees the slot is unpublished and that no
+    /// other reference to the element exists.
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    pub unsafe fn get_mut_unpublished(&self, i: usize) -> &mut T {
+        unsafe { &mut *self.cells[i].get() }
+    }
+}
+
+/// Storage and traversal pools of one memory level.
+pub struct Pools {
+    pub storage: Pool<StorageNode>,
+    pub traversal: Pool<TraversalNode>,
+    pub slots: usize,
+}
+
+/// What the renderer reads: an immutable page table over the pools.
+pub struct Snapshot {
+    pub table: Vec<u32>,
+    pub pools: Arc<Pools>,
+    pub shift: u32,
+    pub root: RootCube,
+    pub levels: u32,
+    pub node_count: u64,
+    pub page_size: u32,
+    /// Pages with a slot in this table.
+    pub pages_resident: usize,
+    /// Publication counter.
+    pub version: u64,
+}
+
+impl Snapshot {
+    #[inline(always)]
+    fn address(&self, index: u32) -> usize {
+        let slot = self.table[(index >> self.shift) as usize] as usize;
+        (slot << self.shift) | (index & ((1 << self.shift) - 1)) as usize
+    }
+
+    /// Bytes of node data resident in this snapshot.
+    pub fn resident_bytes(&self) -> u64 {
+        self.pages_resident as u64 * page_bytes(self.page_size)
+    }
+}
+
+impl NodeStore for Snapshot {
+    #[inline(always)]
+    fn traversal(&self, index: u32) -> &TraversalNode {
+        self.pools.traversal.get(self.address(index))
+    }
+    #[inline(always)]
+    fn storage(&self, index: u32) -> &StorageNode {
+        self.pools.storage.get(self.address(index))
+    }
+    fn root_cube(&self) -> RootCube {
+        self.root
+    }
+    fn levels(&self) -> u32 {
+        self.levels
+    }
+    fn is_empty(&self) -> bool {
+        self.node_count == 0 || self.table.first().is_none_or(|&s| s == NOT_LOADED)
+    }
+}

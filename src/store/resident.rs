@@ -1,0 +1,658 @@
+//! Run-time loading (thesis 3.2.3): which SubspaceLinks are resident, page
+//! reference counts, reading pages, building their traversal data, and
+//! publishing new page tables in one step.
+//!
+//! A load step takes an axis-aligned region (the view frustum, tested against
+//! each link's subspace cube) and a desired depth; walks the links depth-first
+//! selecting those inside whose start depth is at most the desired depth (and
+//! whose parent is selected); keeps them within the memory budget, nearest and
+//! coarsest first; unloads resident links no longer selected (a page whose count
+//! drops to zero is unloaded); reads the missing pages in file order; builds
+//! traversal data link by link, copying resident traversal pages that gain links
+//! instead of writing them in place; and publishes the new table.
+
+use super::link::{SubspaceLink, NONE};
+use super::load::{link_up, unlink, OuterLinks, Workspace};
+use super::pages::{page_bytes, Pools, Snapshot, NOT_LOADED};
+use crate::octree::file::{FileError, SvoFile};
+use crate::octree::{RootCube, StorageNode, TraversalNode};
+use arc_swap::ArcSwap;
+use glam::Vec3;
+use std::collections::{HashSet, VecDeque};
+use std::path::Path;
+use std::sync::Arc;
+
+/// What the renderer needs loaded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Request {
+    pub eye: Vec3,
+    /// Inward-facing planes (n, d) with n·x + d ≥ 0 inside; `None`: everything.
+    pub frustum: Option<[[f32; 4]; 5]>,
+    /// Desired tree depth.
+    pub depth: u32,
+}
+
+impl Request {
+    /// Everything, to the leaves: a full load.
+    pub fn everything(levels: u32) -> Request {
+        Request { eye: Vec3::ZERO, frustum: None, depth: levels }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+struct LinkState {
+    loaded: bool,
+    failed: bool,
+    outer: OuterLinks,
+}
+
+/// Cumulative loader figures.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadStats {
+    pub pages_read: u64,
+    pub bytes_read: u64,
+    pub read_seconds: f64,
+    pub build_seconds: f64,
+    pub damaged_pages: u64,
+}
+
+/// Result of one load step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Step {
+    /// Selected links still not resident (work left for later steps).
+    pub pending: usize,
+    pub loaded: usize,
+    pub unloaded: usize,
+}
+
+/// The loader's view of one `.svo` file in memory.
+pub struct Store {
+    file: SvoFile,
+    links: Vec<SubspaceLink>,
+    state: Vec<LinkState>,
+    page_refs: Vec<u32>,
+    table: Vec<u32>,
+    free: Vec<u32>,
+    retired: VecDeque<(Arc<Snapshot>, Vec<u32>)>,
+    pools: Arc<Pools>,
+    published: Arc<ArcSwap<Snapshot>>,
+    version: u64,
+    shift: u32,
+    /// Slots kept free for copy-on-write of pages that gain or lose links.
+    reserve: usize,
+    reported: HashSet<u64>,
+    pub stats: LoadStats,
+    /// Damage found while streaming, one line per page, for the caller to show.
+    pub warnings: Vec<String>,
+}
+
+fn ferr(path: &Path, m: String) -> FileError {
+    FileError { path: path.to_path_buf(), message: m }
+}
+
+impl Store {
+    /// Opens `path` with room for `budget_bytes` of resident node data (storage
+    /// + traversal), or for the whole file when `None`.
+    pub fn open(path: &Path, budget_bytes: Option<u64>) -> Result<Store, FileError> {
+        let file = SvoFile::open(path)?;
+        let h = &file.header;
+        if !h.page_size.is_power_of_two() {
+            return Err(ferr(
+                path,
+                format!("page size {} is not a power of two; re-voxelize with --page-size 2^k", h.page_size),
+            ));
+        }
+        let pages = h.page_count as usize;
+        let pb = page_bytes(h.page_size);
+        let (slots, reserve) = match budget_bytes {
+            None => (pages + 4, 0),
+            Some(b) => {
+                let slots = (b / pb) as usize;
+                let reserve = (slots / 16).max(4);
+                if slots < reserve + 2 {
+                    return Err(ferr(
+                        path,
+                        format!("a memory budget of {:.1} MB holds {slots} pages of {:.0} KB; at least {} are needed", b as f64 / 1e6, pb as f64 / 1e3, reserve + 2),
+                    ));
+                }
+                (slots, reserve)
+            }
+        };
+        let pools = Arc::new(Pools {
+            storage: super::pages::Pool::new(slots, h.page_size),
+            traversal: super::pages::Pool::new(slots, h.page_size),
+            slots,
+        });
+        let shift = h.page_size.trailing_zeros();
+        let table = vec![NOT_LOADED; pages];
+        let snapshot = Snapshot {
+            table: table.clone(),
+            pools: pools.clone(),
+            shift,
+            root: h.root,
+            levels: h.levels,
+            node_count: h.node_count,
+            page_size: h.page_size,
+            pages_resident: 0,
+            version: 0,
+        };
+        let links = file.links.clone();
+        Ok(Store {
+            state: vec![LinkState::default(); links.len()],
+            page_refs: vec![0; pages],
+            table,
+            free: (0..slots as u32).rev().collect(),
+            retired: VecDeque::new(),
+            published: Arc::new(ArcSwap::from_pointee(snapshot)),
+            pools,
+            version: 0,
+            shift,
+            reserve,
+            reported: HashSet::new(),
+            stats: LoadStats::default(),
+            warnings: Vec::new(),
+            links,
+            file,
+        })
+    }
+
+    /// Opens and loads the whole file through the store; any damage is an error.
+    pub fn open_full(path: &Path) -> Result<Store, FileError> {
+        let mut s = Store::open(path, None)?;
+        let levels = s.file.header.levels;
+        let step = s.step(&Request::everything(levels), usize::MAX);
+        if let Some(w) = s.warnings.first() {
+            return Err(ferr(path, w.clone()));
+        }
+        if step.pending > 0 || s.state.iter().any(|l| !l.loaded) {
+            return Err(ferr(path, "file damaged: not every subspace could be loaded".into()));
+        }
+        Ok(s)
+    }
+
+    /// The shared handle through which snapshots are published.
+    pub fn published(&self) -> Arc<ArcSwap<Snapshot>> {
+        self.published.clone()
+    }
+    pub fn snapshot(&self) -> Arc<Snapshot> {
+        self.published.load_full()
+    }
+    pub fn root(&self) -> RootCube {
+        self.file.header.root
+    }
+    pub fn levels(&self) -> u32 {
+        self.file.header.levels
+    }
+    pub fn page_size(&self) -> u32 {
+        self.file.header.page_size
+    }
+    pub fn links(&self) -> &[SubspaceLink] {
+        &self.links
+    }
+    pub fn disk_bytes(&self) -> u64 {
+        self.file.disk_bytes
+    }
+    /// Bytes the pools reserve: the memory budget in pages.
+    pub fn capacity_bytes(&self) -> u64 {
+        self.pools.slots as u64 * page_bytes(self.page_size())
+    }
+    pub fn loaded_links(&self) -> usize {
+        self.state.iter().filter(|s| s.loaded).count()
+    }
+    /// Sum of page reference counts (zero once everything is unloaded).
+    pub fn total_page_refs(&self) -> u64 {
+        self.page_refs.iter().map(|&r| r as u64).sum()
+    }
+    pub fn resident_pages(&self) -> usize {
+        self.table.iter().filter(|&&s| s != NOT_LOADED).count()
+    }
+
+    fn page_of(&self, link: usize) -> usize {
+        (self.links[link].start_node >> self.shift) as usize
+    }
+
+    /// World-space cube of a link's subspace.
+    fn cube(&self, l: &SubspaceLink) -> (Vec3, f32) {
+        let r = self.root();
+        let size = r.size / (1u64 << l.subspace_depth) as f32;
+        (r.min + Vec3::from(l.subspace_cell.map(|c| c as f32)) * size, size)
+    }
+
+    fn selected(&self, req: &Request) -> Vec<usize> {
+        let mut out = Vec::new();
+        if self.links.is_empty() {
+            return out;
+        }
+        let mut todo = vec![0usize];
+        while let Some(i) = todo.pop() {
+            let l = &self.links[i];
+            if self.state[i].failed || l.start_node_depth > req.depth {
+                continue;
+            }
+            let (lo, size) = self.cube(l);
+            if let Some(planes) = &req.frustum {
+                let outside = planes.iter().any(|p| {
+                    let n = Vec3::new(p[0], p[1], p[2]);
+                    // The cube corner furthest along the plane normal.
+                    let far = lo + Vec3::select(n.cmpge(Vec3::ZERO), Vec3::splat(size), Vec3::ZERO);
+                    n.dot(far) + p[3] < 0.0
+                });
+                if outside {
+                    continue;
+                }
+            }
+            out.push(i);
+            todo.extend(l.children.iter().filter(|&&c| c != NONE).map(|&c| c as usize));
+        }
+        // Nearest and coarsest first; parents always precede their children.
+        let key = |i: &usize| {
+            let (lo, size) = self.cube(&self.links[*i]);
+            let d = (req.eye.clamp(lo, lo + Vec3::splat(size)) - req.eye).length();
+            (self.links[*i].start_node_depth, d, *i)
+        };
+        let mut keyed: Vec<_> = out.iter().map(|i| (key(i), *i)).collect();
+        keyed.sort_by(|a, b| a.0 .0.cmp(&b.0 .0).then(a.0 .1.total_cmp(&b.0 .1)).then(a.0 .2.cmp(&b.0 .2)));
+        // Within the budget: distinct pages, minus the copy-on-write reserve.
+        let allowed = self.pools.slots - self.reserve;
+        let mut pages = HashSet::new();
+        let mut chosen = Vec::new();
+        let mut taken = HashSet::new();
+        for (_, i) in keyed {
+            let parent = self.links[i].parent;
+            if parent != NONE && !taken.contains(&(parent as usize)) {
+                continue;
+            }
+            let p = self.page_of(i);
+            if !pages.contains(&p) && pages.len() >= allowed {
+                continue;
+            }
+            pages.insert(p);
+            taken.insert(i);
+            chosen.push(i);
+        }
+        chosen
+    }
+
+    fn reclaim(&mut self) {
+        while let Some((snap, _)) = self.retired.front() {
+            if Arc::strong_count(snap) > 1 {
+                break;
+            }
+            let (_, slots) = self.retired.pop_front().unwrap();
+            self.free.extend(slots);
+        }
+    }
+
+    /// One load step toward `req`, reading at most `max_pages` new pages, then
+    /// publishing. Call repeatedly until `pending` is zero.
+    pub fn step(&mut self, req: &Request, max_pages: usize) -> Step {
+        self.reclaim();
+        let wanted = self.selected(req);
+        let wanted_set: HashSet<usize> = wanted.iter().copied().collect();
+        let mut step = Step::default();
+        let mut fresh: HashSet<u32> = HashSet::new();
+        let mut retire: Vec<u32> = Vec::new();
+        let t_build = std::time::Instant::now();
+
+        // Unload what is no longer wanted, children before parents.
+        for s in (0..self.links.len()).rev() {
+            if !self.state[s].loaded || wanted_set.contains(&s) {
+                continue;
+            }
+            if self.free.len() < self.cow_slots(s, &fresh) {
+                break;
+            }
+            let outer = std::mem::take(&mut self.state[s].outer);
+            {
+                let mut ws = self.workspace(&mut fresh, &mut retire);
+                unlink(&mut ws, &outer);
+            }
+            self.state[s].loaded = false;
+            let p = self.page_of(s);
+            self.page_refs[p] -= 1;
+            if self.page_refs[p] == 0 {
+                self.drop_page(p, &mut fresh, &mut retire);
+            }
+            step.unloaded += 1;
+        }
+
+        // Read the missing pages of wanted links, in file order.
+        let mut to_read: Vec<usize> = wanted
+            .iter()
+            .filter(|&&s| !self.state[s].loaded)
+            .map(|&s| self.page_of(s))
+            .filter(|&p| self.table[p] == NOT_LOADED)
+            .collect::<HashSet<_>>()
+            .into_iter()
+            .collect();
+        to_read.sort_unstable();
+        to_read.truncate(max_pages.min(self.free.len().saturating_sub(self.reserve.min(self.free.len()))));
+        let t_read = std::time::Instant::now();
+        let mut buf: Vec<StorageNode> = Vec::new();
+        for &p in &to_read {
+            match self.file.read_page(p as u64, &mut buf) {
+                Ok(()) => {
+                    let slot = self.free.pop().expect("counted above");
+                    let base = (slot as usize) << self.shift;
+                    for (k, n) in buf.iter().enumerate() {
+                        // SAFETY: a free slot is referenced by no published table.
+                        unsafe { *self.pools.storage.get_mut_unpublished(base + k) = *n };
+                    }
+                    self.table[p] = slot;
+                    fresh.insert(p as u32);
+                    self.stats.pages_read += 1;
+                    self.stats.bytes_read += (buf.len() * std::mem::size_of::<StorageNode>()) as u64;
+                }
+                Err(e) => {
+                    self.mark_page_failed(p, e.message);
+                }
+            }
+        }
+        self.stats.read_seconds += t_read.elapsed().as_secs_f64();
+
+        // Build traversal data, parents first.
+        for &s in wanted.iter().collect::<std::collections::BTreeSet<_>>() {
+            let st = &self.state[s];
+            if st.loaded || st.failed {
+                continue;
+            }
+            let parent = self.links[s].parent;
+            if parent != NONE && !self.state[parent as usize].loaded {
+                continue;
+            }
+            let p = self.page_of(s);
+            if self.table[p] == NOT_LOADED || self.free.len() < self.cow_slots(s, &fresh) {
+                continue;
+            }
+            let result = {
+                let links = std::mem::take(&mut self.links);
+                let r = {
+                    let mut ws = self.workspace(&mut fresh, &mut retire);
+                    link_up(&mut ws, &links, s as u32)
+                };
+                self.links = links;
+                r
+            };
+            match result {
+                Ok(outer) => {
+                    self.state[s] = LinkState { loaded: true, failed: false, outer };
+                    self.page_refs[p] += 1;
+                    step.loaded += 1;
+                }
+                Err(m) => self.mark_page_failed(p, format!("file damaged: {m}")),
+            }
+        }
+        // Pages read for links that then failed hold nothing.
+        for &p in &to_read {
+            if self.page_refs[p] == 0 && self.table[p] != NOT_LOADED {
+                self.drop_page(p, &mut fresh, &mut retire);
+            }
+        }
+        self.stats.build_seconds += t_build.elapsed().as_secs_f64();
+        step.pending = wanted.iter().filter(|&&s| !self.state[s].loaded && !self.state[s].failed).count();
+        if step.loaded + step.unloaded > 0 || !retire.is_empty() {
+            self.publish(retire);
+        }
+        step
+    }
+
+    /// Unloads every link (for tests and shutdown).
+    pub fn unload_all(&mut self) -> Step {
+        let none = Request { eye: Vec3::ZERO, frustum: None, depth: 0 };
+        // Depth 0 still selects the root link; an empty frustum selects nothing.
+        let nothing = Request { frustum: Some([[0.0, 0.0, 0.0, -1.0]; 5]), ..none };
+        self.step(&nothing, 0)
+    }
+
+    /// Slots a link-up or unlink of `s` may need for copy-on-write: one per
+    /// published page that it or its ancestor links live in (the pages its
+    /// nodes' parents can be in).
+    fn cow_slots(&self, s: usize, fresh: &HashSet<u32>) -> usize {
+        let mut pages = HashSet::new();
+        let mut a = s as u32;
+        while a != NONE {
+            let p = self.page_of(a as usize) as u32;
+            if !fresh.contains(&p) {
+                pages.insert(p);
+            }
+            a = self.links[a as usize].parent;
+        }
+        pages.len()
+    }
+
+    fn drop_page(&mut self, p: usize, fresh: &mut HashSet<u32>, retire: &mut Vec<u32>) {
+        let slot = std::mem::replace(&mut self.table[p], NOT_LOADED);
+        if fresh.remove(&(p as u32)) {
+            self.free.push(slot);
+        } else {
+            retire.push(slot);
+        }
+    }
+
+    fn mark_page_failed(&mut self, p: usize, message: String) {
+        for (i, l) in self.links.iter().enumerate() {
+            if (l.start_node >> self.shift) as usize == p {
+                self.state[i].failed = true;
+            }
+        }
+        if self.reported.insert(p as u64) {
+            self.stats.damaged_pages += 1;
+            self.warnings.push(format!(
+                "{}: {message}; its subspaces stay at the coarser level",
+                self.file.path.display()
+            ));
+        }
+    }
+
+    fn workspace<'a>(
+        &'a mut self,
+        fresh: &'a mut HashSet<u32>,
+        retire: &'a mut Vec<u32>,
+    ) -> StepWorkspace<'a> {
+        StepWorkspace {
+            table: &mut self.table,
+            pools: &self.pools,
+            free: &mut self.free,
+            fresh,
+            retire,
+            shift: self.shift,
+        }
+    }
+
+    fn publish(&mut self, retire: Vec<u32>) {
+        self.version += 1;
+        let h = &self.file.header;
+        let snap = Arc::new(Snapshot {
+            table: self.table.clone(),
+            pools: self.pools.clone(),
+            shift: self.shift,
+            root: h.root,
+            levels: h.levels,
+            node_count: h.node_count,
+            page_size: h.page_size,
+            pages_resident: self.table.iter().filter(|&&s| s != NOT_LOADED).count(),
+            version: self.version,
+        });
+        let old = self.published.swap(snap);
+        self.retired.push_back((old, retire));
+        self.reclaim();
+    }
+}
+
+/// The loader's working page table during a step: reads go through it; writes
+/// to a page readers can see first copy the page to a free slot.
+struct StepWorkspace<'a> {
+    table: &'a mut Vec<u32>,
+    pools: &'a Pools,
+    free: &'a mut Vec<u32>,
+    fresh: &'a mut HashSet<u32>,
+    retire: &'a mut Vec<u32>,
+    shift: u32,
+}
+
+impl StepWorkspace<'_> {
+    fn addr(&self, i: u32) -> usize {
+        let slot = self.table[(i >> self.shift) as usize];
+        debug_assert_ne!(slot, NOT_LOADED, "node {i} is not resident");
+        ((slot as usize) << self.shift) | (i & ((1 << self.shift) - 1)) as usize
+    }
+}
+
+impl Workspace for StepWorkspace<'_> {
+    fn storage(&self, i: u32) -> &StorageNode {
+        self.pools.storage.get(self.addr(i))
+    }
+    fn traversal(&self, i: u32) -> &TraversalNode {
+        self.pools.traversal.get(self.addr(i))
+    }
+    fn traversal_mut(&mut self, i: u32) -> &mut TraversalNode {
+        let page = i >> self.shift;
+        if !self.fresh.contains(&page) {
+            // Copy-on-write: readers may be using this page.
+            let old = self.table[page as usize];
+            let new = self.free.pop().expect("slots for copy-on-write were counted before the link-up");
+            let n = 1usize << self.shift;
+            let (o, w) = ((old as usize) << self.shift, (new as usize) << self.shift);
+            for k in 0..n {
+                let (s, t) = (*self.pools.storage.get(o + k), *self.pools.traversal.get(o + k));
+                // SAFETY: `new` is free (unpublished); `old` is only read.
+                unsafe {
+                    *self.pools.storage.get_mut_unpublished(w + k) = s;
+                    *self.pools.traversal.get_mut_unpublished(w + k) = t;
+                }
+            }
+            self.table[page as usize] = new;
+            self.retire.push(old);
+            self.fresh.insert(page);
+        }
+        let a = self.addr(i);
+        // SAFETY: the page's slot is unpublished (fresh this step).
+        unsafe { self.pools.traversal.get_mut_unpublished(a) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::{file, Octree};
+    use crate::render::{trace_frame, Camera, Frame};
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::{random_tree, Rng};
+
+    fn sample_file(dir: &Path, page_size: u32) -> (std::path::PathBuf, Octree) {
+        let mut rng = Rng(21);
+        let t = random_tree(&mut rng, RootCube { min: Vec3::new(-1.0, -1.0, -1.0), size: 2.0 }, 7, 60, 3);
+        let p = dir.join("s.svo");
+        file::write(&t, &p, page_size).unwrap();
+        (p.clone(), file::read(&p).unwrap())
+    }
+
+    fn frame<S: crate::octree::NodeStore + ?Sized>(s: &S, cam: &Camera, stop: u32) -> Frame {
+        let mut f = Frame::default();
+        trace_frame::<Scalar, S>(s, cam, stop, &mut f);
+        f
+    }
+
+    fn cameras(root: &RootCube) -> Vec<Camera> {
+        vec![
+            Camera::framing(root, 48, 36),
+            Camera::new(Vec3::new(0.3, 0.2, 0.1), Vec3::new(-1.0, -0.5, 0.0), Vec3::Y, 80.0, 40, 30),
+            Camera::new(Vec3::new(-3.0, 0.5, 0.0), Vec3::new(0.0, -0.2, 0.1), Vec3::Y, 30.0, 40, 30),
+        ]
+    }
+
+    #[test]
+    fn a_full_load_through_the_store_renders_like_the_flat_octree() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = sample_file(dir.path(), 64);
+        let store = Store::open_full(&p).unwrap();
+        let snap = store.snapshot();
+        assert_eq!(store.loaded_links(), store.links().len());
+        for cam in cameras(&flat.root) {
+            let (a, b) = (frame(&flat, &cam, 7), frame(&*snap, &cam, 7));
+            assert_eq!(a.index, b.index);
+            assert_eq!(a.depth, b.depth);
+            assert!(a.hit_pixels() > 0);
+        }
+    }
+
+    #[test]
+    fn streamed_loads_equal_the_full_load_at_their_depth_and_unload_to_zero() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = sample_file(dir.path(), 16);
+        for cam in cameras(&flat.root) {
+            for depth in [2u32, 4, 7] {
+                let mut s = Store::open(&p, Some(1 << 30)).unwrap();
+                let req = Request { eye: cam.eye, frustum: Some(cam.frustum_planes()), depth };
+                let mut steps = 0;
+                while s.step(&req, 3).pending > 0 {
+                    steps += 1;
+                    assert!(steps < 10_000);
+                }
+                let snap = s.snapshot();
+                let (a, b) = (frame(&flat, &cam, depth), frame(&*snap, &cam, depth));
+                assert_eq!(a.index, b.index, "depth {depth}");
+                assert_eq!(a.depth, b.depth);
+                drop(snap);
+                s.unload_all();
+                assert_eq!(s.total_page_refs(), 0);
+                assert_eq!(s.loaded_links(), 0);
+                assert_eq!(s.resident_pages(), 0);
+            }
+        }
+    }
+
+    #[test]
+    fn the_budget_holds_through_a_fly_through() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = sample_file(dir.path(), 16);
+        let budget = 24 * page_bytes(16);
+        let mut s = Store::open(&p, Some(budget)).unwrap();
+        let mut rng = Rng(5);
+        for i in 0..200 {
+            let eye = flat.root.center() + rng.dir() * (0.2 + 2.0 * rng.f32());
+            let cam = Camera::new(eye, flat.root.center() + rng.dir() * 0.3, Vec3::Y, 60.0, 32, 24);
+            let req = Request { eye, frustum: Some(cam.frustum_planes()), depth: 1 + i % 7 };
+            for _ in 0..3 {
+                s.step(&req, 4);
+                let snap = s.snapshot();
+                assert!(snap.resident_bytes() <= budget, "frame {i}: {} > {budget}", snap.resident_bytes());
+                assert!(s.resident_pages() * page_bytes(16) as usize <= budget as usize);
+                // Every picture is valid while pages come and go.
+                let f = frame(&*snap, &cam, 7);
+                assert!(f.index.iter().all(|&n| n == u32::MAX || (n as u64) < snap.node_count));
+            }
+        }
+    }
+
+    #[test]
+    fn a_damaged_page_leaves_its_subspace_coarse_and_is_reported_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = sample_file(dir.path(), 16);
+        let mut bytes = std::fs::read(&p).unwrap();
+        let f = SvoFile::open(&p).unwrap();
+        let pages = f.header.page_count;
+        drop(f);
+        // Flip a bit in the last page's nodes.
+        let last = bytes.len() - 5;
+        bytes[last] ^= 0x20;
+        std::fs::write(&p, &bytes).unwrap();
+        let e = Store::open_full(&p).err().expect("a full load fails").to_string();
+        assert!(
+            e.contains("s.svo") && e.contains("damaged") && e.contains(&format!("page {}", pages - 1)),
+            "{e}"
+        );
+        let mut s = Store::open(&p, None).unwrap();
+        let req = Request::everything(7);
+        for _ in 0..5 {
+            s.step(&req, usize::MAX);
+        }
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        assert_eq!(s.stats.damaged_pages, 1);
+        assert!(s.loaded_links() < s.links().len());
+        let snap = s.snapshot();
+        let cam = Camera::framing(&flat.root, 48, 36);
+        let (a, b) = (frame(&flat, &cam, 7), frame(&*snap, &cam, 7));
+        assert!(b.hit_pixels() >= a.hit_pixels() * 9 / 10, "the rest renders");
+    }
+}

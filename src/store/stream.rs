@@ -1,0 +1,211 @@
+//! Asynchronous streaming (thesis 3.2.3, 4.2): a loader thread owns the
+//! [`Store`] and works toward the latest request; the render thread picks up
+//! whatever snapshot is published, never waiting for I/O.
+
+use super::pages::Snapshot;
+use super::resident::{LoadStats, Request, Store};
+use arc_swap::ArcSwap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// Pages read per published step: small enough that the picture refines
+/// progressively, large enough that publishing is a small share of the work.
+const PAGES_PER_STEP: usize = 32;
+
+/// Figures the loader shares with the renderer.
+#[derive(Default)]
+struct Shared {
+    pending: AtomicUsize,
+    busy: AtomicBool,
+    stats: Mutex<LoadStats>,
+    warnings: Mutex<Vec<String>>,
+}
+
+/// A running loader thread.
+pub struct Streamer {
+    published: Arc<ArcSwap<Snapshot>>,
+    tx: Option<Sender<Request>>,
+    shared: Arc<Shared>,
+    handle: Option<JoinHandle<Store>>,
+    capacity_bytes: u64,
+}
+
+impl Streamer {
+    /// Moves `store` to a new loader thread.
+    pub fn start(store: Store) -> Streamer {
+        let published = store.published();
+        let capacity_bytes = store.capacity_bytes();
+        let shared = Arc::new(Shared::default());
+        let (tx, rx) = channel();
+        let sh = shared.clone();
+        let handle = std::thread::Builder::new()
+            .name("svocast-loader".into())
+            .spawn(move || run(store, rx, sh))
+            .expect("spawning the loader thread");
+        Streamer { published, tx: Some(tx), shared, handle: Some(handle), capacity_bytes }
+    }
+
+    /// The latest published snapshot (never blocks on loading).
+    pub fn snapshot(&self) -> Arc<Snapshot> {
+        self.published.load_full()
+    }
+
+    /// Asks the loader to work toward `req`, superseding earlier requests.
+    pub fn request(&self, req: Request) {
+        if let Some(tx) = &self.tx {
+            self.shared.busy.store(true, Ordering::SeqCst);
+            let _ = tx.send(req);
+        }
+    }
+
+    /// Selected subspaces not yet resident, as of the loader's last step.
+    pub fn pending(&self) -> usize {
+        self.shared.pending.load(Ordering::SeqCst)
+    }
+
+    /// Whether the loader has finished everything asked of it.
+    pub fn idle(&self) -> bool {
+        !self.shared.busy.load(Ordering::SeqCst)
+    }
+
+    pub fn stats(&self) -> LoadStats {
+        self.shared.stats.lock().unwrap().clone()
+    }
+
+    /// Damage reports not yet taken (each damaged page is reported once).
+    pub fn take_warnings(&self) -> Vec<String> {
+        std::mem::take(&mut *self.shared.warnings.lock().unwrap())
+    }
+
+    /// The memory budget the pools were sized to.
+    pub fn capacity_bytes(&self) -> u64 {
+        self.capacity_bytes
+    }
+
+    /// Stops the loader and returns its store.
+    pub fn stop(mut self) -> Store {
+        self.tx.take();
+        self.handle.take().unwrap().join().expect("loader thread")
+    }
+}
+
+impl Drop for Streamer {
+    fn drop(&mut self) {
+        self.tx.take();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn run(mut store: Store, rx: Receiver<Request>, shared: Arc<Shared>) -> Store {
+    let mut current: Option<Request> = None;
+    loop {
+        // Block only when there is nothing left to do.
+        let next = if current.is_some() {
+            match rx.try_recv() {
+                Ok(r) => Some(r),
+                Err(std::sync::mpsc::TryRecvError::Empty) => None,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => return store,
+            }
+        } else {
+            match rx.recv_timeout(Duration::from_millis(100)) {
+                Ok(r) => Some(r),
+                Err(RecvTimeoutError::Timeout) => continue,
+                Err(RecvTimeoutError::Disconnected) => return store,
+            }
+        };
+        if let Some(r) = next {
+            current = Some(r);
+            // Only the latest request matters.
+            while let Ok(r) = rx.try_recv() {
+                current = Some(r);
+            }
+        }
+        let Some(req) = current else { continue };
+        let step = store.step(&req, PAGES_PER_STEP);
+        shared.pending.store(step.pending, Ordering::SeqCst);
+        *shared.stats.lock().unwrap() = store.stats.clone();
+        if !store.warnings.is_empty() {
+            shared.warnings.lock().unwrap().append(&mut store.warnings);
+        }
+        let stuck = step.loaded == 0 && step.unloaded == 0;
+        if step.pending == 0 || stuck {
+            current = None;
+            shared.busy.store(false, Ordering::SeqCst);
+            if stuck && step.pending > 0 {
+                // Waiting for retired pages to be released by readers.
+                std::thread::sleep(Duration::from_millis(2));
+                current = Some(req);
+                shared.busy.store(true, Ordering::SeqCst);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::{file, NodeStore, RootCube};
+    use crate::render::{trace_frame, Camera, Frame};
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::{random_tree, Rng};
+    use glam::Vec3;
+
+    #[test]
+    fn rendering_and_loading_run_concurrently_under_camera_jumps() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rng = Rng(31);
+        let root = RootCube { min: Vec3::splat(-1.0), size: 2.0 };
+        let t = random_tree(&mut rng, root, 8, 80, 4);
+        let p = dir.path().join("c.svo");
+        file::write(&t, &p, 32).unwrap();
+        // 80 of the file's 231 pages: jumps evict, the settled view (55 pages) fits.
+        let budget = 80 * super::super::pages::page_bytes(32);
+        let streamer = Streamer::start(Store::open(&p, Some(budget)).unwrap());
+        let mut f = Frame::default();
+        for i in 0..400 {
+            let eye = root.center() + rng.dir() * (0.1 + 2.5 * rng.f32());
+            let cam = Camera::new(eye, root.center() + rng.dir() * 0.5, Vec3::Y, 60.0, 24, 16);
+            let snap = streamer.snapshot();
+            trace_frame::<Scalar, _>(&*snap, &cam, 8, &mut f);
+            assert!(snap.resident_bytes() <= budget);
+            for &n in &f.index {
+                if n != u32::MAX {
+                    assert!((n as u64) < snap.node_count);
+                    let s = snap.storage(n);
+                    assert!(Vec3::from(s.normal).is_finite());
+                }
+            }
+            streamer.request(Request { eye, frustum: Some(cam.frustum_planes()), depth: (i % 9) as u32 });
+            if i % 50 == 0 {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        // Settle on one view: the picture fills in to the full load's, at a
+        // depth whose subspaces fit the budget.
+        let cam = Camera::framing(&root, 32, 24);
+        streamer.request(Request { eye: cam.eye, frustum: Some(cam.frustum_planes()), depth: 4 });
+        let t0 = std::time::Instant::now();
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        while !(streamer.idle() && streamer.pending() == 0) {
+            assert!(t0.elapsed().as_secs() < 30, "loader finishes");
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let snap = streamer.snapshot();
+        let (mut a, mut b) = (Frame::default(), Frame::default());
+        let flat = file::read(&p).unwrap();
+        trace_frame::<Scalar, _>(&flat, &cam, 4, &mut a);
+        trace_frame::<Scalar, _>(&*snap, &cam, 4, &mut b);
+        let differ = a.index.iter().zip(&b.index).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "{differ} pixels differ from the full load");
+        assert!(a.hit_pixels() > 0);
+        assert!(streamer.take_warnings().is_empty());
+        drop(snap);
+        let store = streamer.stop();
+        assert!(store.loaded_links() > 0);
+    }
+}
