@@ -2,6 +2,7 @@
 //! layer over the library.
 
 mod render;
+mod stream;
 
 use crate::mesh::Mesh;
 use crate::octree::{file, Octree};

@@ -1,9 +1,10 @@
 //! `svocast render`: trace frames, shade, write the PNG and the raw targets.
 
-use super::{is_svo, voxelize_mesh, MethodArg};
+use super::{is_svo, stream, voxelize_mesh, MethodArg};
 use crate::mesh::Mesh;
-use crate::octree::{file, Octree};
+use crate::octree::{file, NodeStore, Octree, RootCube};
 use crate::render::{shade, trace_frame_with, unpack, Camera, Frame, Shading, Targets, View};
+use crate::store::Store;
 use crate::traverse::{Algo, AlgoVisitor, Traversal};
 use crate::util::{atomic, pfm, stats};
 use anyhow::{bail, Context, Result};
@@ -39,55 +40,74 @@ impl From<ViewArg> for View {
 pub(crate) struct RenderArgs {
     /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
     /// Without it, the bundled Stanford bunny.
-    input: Option<PathBuf>,
+    pub(crate) input: Option<PathBuf>,
     /// Output PNG (written to a temporary name, then renamed).
     #[arg(short, long, default_value = "render.png")]
-    output: PathBuf,
+    pub(crate) output: PathBuf,
     #[arg(long, default_value_t = 1024)]
-    width: u32,
+    pub(crate) width: u32,
     #[arg(long, default_value_t = 768)]
-    height: u32,
+    pub(crate) height: u32,
     /// Camera position (default: frames the model).
     #[arg(long, value_parser = parse_vec3)]
-    eye: Option<Vec3>,
+    pub(crate) eye: Option<Vec3>,
     /// Point looked at (default: the model's centre).
     #[arg(long, value_parser = parse_vec3)]
-    target: Option<Vec3>,
+    pub(crate) target: Option<Vec3>,
     #[arg(long, value_parser = parse_vec3, default_value = "0,1,0")]
-    up: Vec3,
+    pub(crate) up: Vec3,
     /// Vertical field of view, degrees.
     #[arg(long, default_value_t = 40.0)]
-    fov: f32,
+    pub(crate) fov: f32,
     /// Depth at which rays stop (default: the leaves).
     #[arg(long)]
-    stop_depth: Option<u32>,
+    pub(crate) stop_depth: Option<u32>,
     /// Traversal algorithm (default: the fastest).
     #[arg(long, value_parser = parse_algo)]
-    algo: Option<Algo>,
+    pub(crate) algo: Option<Algo>,
     /// Worker threads (default: all cores).
     #[arg(long)]
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Render this many frames and report timings.
     #[arg(long, default_value_t = 1)]
-    frames: usize,
+    pub(crate) frames: usize,
     /// Octree depth when INPUT is a mesh.
     #[arg(long, default_value_t = 9)]
-    levels: u32,
+    pub(crate) levels: u32,
     /// Voxelization method when INPUT is a mesh.
     #[arg(long, value_enum, default_value_t = MethodArg::Conservative)]
-    method: MethodArg,
+    pub(crate) method: MethodArg,
     /// What the PNG shows.
     #[arg(long, value_enum, default_value_t = ViewArg::Shaded)]
-    view: ViewArg,
+    pub(crate) view: ViewArg,
     /// Write the depth target as a PFM (distance to the node entry; +inf = miss).
     #[arg(long)]
-    depth_out: Option<PathBuf>,
+    pub(crate) depth_out: Option<PathBuf>,
     /// Write the node-index target as raw little-endian u32 (0xFFFFFFFF = miss).
     #[arg(long)]
-    index_out: Option<PathBuf>,
+    pub(crate) index_out: Option<PathBuf>,
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
+    /// How an .svo input is held: through the page store (paged) or in the
+    /// foundation's flat arrays (flat, for measuring the page table's cost).
+    #[arg(long, value_enum, default_value_t = StoreArg::Paged)]
+    pub(crate) store: StoreArg,
+    /// Stream the .svo: a loader thread pages subspaces in (and out) while frames render.
+    #[arg(long)]
+    pub(crate) stream: bool,
+    /// Cap on resident node data (storage + traversal), in MB; implies paging.
+    #[arg(long)]
+    pub(crate) memory_budget: Option<f64>,
+    /// With --stream: keep rendering after --frames until loading has finished.
+    #[arg(long)]
+    pub(crate) until_loaded: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub(crate) enum StoreArg {
+    Paged,
+    Flat,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -126,6 +146,14 @@ pub(crate) fn load_input(
     })
 }
 
+/// Where a render reads nodes from.
+enum Source {
+    /// A mesh voxelized in memory: flat arrays.
+    Flat(Octree),
+    /// An .svo file loaded whole through the page store.
+    Paged(Box<Store>),
+}
+
 pub(crate) fn run(a: RenderArgs) -> Result<()> {
     if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
         bail!("--width and --height must be between 1 and 16384");
@@ -136,19 +164,60 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     if !(a.fov > 0.0 && a.fov < 180.0) {
         bail!("--fov must be between 0 and 180 degrees");
     }
-    let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, a.json)?;
-    let framed = Camera::framing(&tree.root, a.width, a.height);
-    let eye = a.eye.unwrap_or(framed.eye);
-    let target = a.target.unwrap_or(framed.target);
-    let camera = Camera::new(eye, target, a.up, a.fov, a.width, a.height);
-    if !camera.is_valid() {
-        bail!("the camera is degenerate: --eye equals --target, or --up is parallel to the view direction");
+    let svo = a.input.as_ref().filter(|p| is_svo(p));
+    if (a.stream || a.memory_budget.is_some()) && svo.is_none() {
+        bail!("--stream and --memory-budget need an .svo file (voxelize the mesh first)");
     }
-    let stop = a.stop_depth.unwrap_or(tree.levels).min(tree.levels);
-    let algo = a.algo.unwrap_or_else(Algo::fastest);
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool =
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting worker threads")?;
+    if a.stream {
+        return stream::run(&a, svo.unwrap(), threads, &pool);
+    }
+    let (source, name) = match svo {
+        Some(p) if a.store == StoreArg::Paged => {
+            (Source::Paged(Box::new(Store::open_full(p)?)), p.display().to_string())
+        }
+        _ => {
+            let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, a.json)?;
+            (Source::Flat(tree), name)
+        }
+    };
+    match &source {
+        Source::Flat(t) => render(&a, t, &name, threads, &pool, "flat"),
+        Source::Paged(s) => render(&a, &*s.snapshot(), &name, threads, &pool, "paged"),
+    }
+}
+
+/// The camera a render's flags describe, for a model in `root`.
+pub(crate) fn camera_for(a: &RenderArgs, root: &RootCube) -> Result<Camera> {
+    let framed = Camera::framing(root, a.width, a.height);
+    let camera = Camera::new(
+        a.eye.unwrap_or(framed.eye),
+        a.target.unwrap_or(framed.target),
+        a.up,
+        a.fov,
+        a.width,
+        a.height,
+    );
+    if !camera.is_valid() {
+        bail!("the camera is degenerate: --eye equals --target, or --up is parallel to the view direction");
+    }
+    Ok(camera)
+}
+
+fn render<S: NodeStore>(
+    a: &RenderArgs,
+    store: &S,
+    name: &str,
+    threads: usize,
+    pool: &rayon::ThreadPool,
+    store_kind: &str,
+) -> Result<()> {
+    let camera = camera_for(a, &store.root_cube())?;
+    let levels = store.levels();
+    let stop = a.stop_depth.unwrap_or(levels).min(levels);
+    let algo = a.algo.unwrap_or_else(Algo::fastest);
     let view: View = a.view.into();
     // Only the targets something reads are filled.
     let targets = Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: view.needs_cost() };
@@ -158,14 +227,14 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     pool.install(|| {
         for _ in 0..a.frames {
             let t = Instant::now();
-            algo.dispatch(TraceFrame { tree: &tree, camera: &camera, stop, targets, frame: &mut frame });
+            algo.dispatch(TraceFrame { store, camera: &camera, stop, targets, frame: &mut frame });
             ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
     });
     let t_shade = Instant::now();
     let mut pixels = Vec::new();
     let shading = Shading { view, ..Shading::default() };
-    pool.install(|| shade(&tree, &camera, &frame, &shading, &mut pixels));
+    pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
     let shade_ms = t_shade.elapsed().as_secs_f64() * 1e3;
 
     write_png(&a.output, a.width, a.height, &pixels)?;
@@ -181,12 +250,11 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
     eprintln!(
-        "{name}: {}x{} {} rays, {} at stop depth {stop}/{}, {threads} threads, {} frames: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        "{name}: {}x{} {} rays, {} at stop depth {stop}/{levels}, {threads} threads, {} frames: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
         a.width,
         a.height,
         rays,
         algo.name(),
-        tree.levels,
         a.frames,
         rays / median / 1e3,
         a.output.display()
@@ -194,12 +262,11 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     if a.json {
         let j = serde_json::json!({
             "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
-            "threads": threads, "frames": a.frames, "levels": tree.levels, "stop_depth": stop,
+            "threads": threads, "frames": a.frames, "levels": levels, "stop_depth": stop,
             "best_ms": best, "median_ms": median, "frame_ms": ms,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
-            "nodes": tree.node_count(), "runtime_bytes": tree.runtime_bytes(),
-            "depth_target": targets.depth,
+            "store": store_kind, "depth_target": targets.depth,
         });
         println!("{j}");
     }
@@ -207,22 +274,22 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
 }
 
 /// One frame's tracing, generic over the traversal.
-struct TraceFrame<'a> {
-    tree: &'a Octree,
-    camera: &'a Camera,
-    stop: u32,
-    targets: Targets,
-    frame: &'a mut Frame,
+pub(crate) struct TraceFrame<'a, S: NodeStore> {
+    pub store: &'a S,
+    pub camera: &'a Camera,
+    pub stop: u32,
+    pub targets: Targets,
+    pub frame: &'a mut Frame,
 }
 
-impl AlgoVisitor for TraceFrame<'_> {
+impl<S: NodeStore> AlgoVisitor for TraceFrame<'_, S> {
     type Output = ();
     fn visit<T: Traversal>(self) {
-        trace_frame_with::<T, Octree>(self.tree, self.camera, self.stop, self.targets, self.frame)
+        trace_frame_with::<T, S>(self.store, self.camera, self.stop, self.targets, self.frame)
     }
 }
 
-fn write_png(path: &std::path::Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
+pub(crate) fn write_png(path: &std::path::Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
     let rgb: Vec<u8> = pixels.iter().flat_map(|&p| unpack(p)).collect();
     let img = image::RgbImage::from_raw(w, h, rgb).expect("buffer matches size");
     let mut bytes = Vec::new();

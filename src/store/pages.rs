@@ -82,6 +82,9 @@ pub struct Snapshot {
     pub pages_resident: usize,
     /// Publication counter.
     pub version: u64,
+    /// The depth the loader is completing: renders stop there so that a
+    /// finished load shows exactly the full load's picture at that depth.
+    pub target_depth: u32,
 }
 
 impl Snapshot {

@@ -63,6 +63,9 @@ pub struct Step {
     pub pending: usize,
     pub loaded: usize,
     pub unloaded: usize,
+    /// The depth the selection completes (the desired depth, or less where the
+    /// budget does not hold it).
+    pub depth: u32,
 }
 
 /// The loader's view of one `.svo` file in memory.
@@ -81,6 +84,7 @@ pub struct Store {
     /// Slots kept free for copy-on-write of pages that gain or lose links.
     reserve: usize,
     reported: HashSet<u64>,
+    target_depth: u32,
     pub stats: LoadStats,
     /// Damage found while streaming, one line per page, for the caller to show.
     pub warnings: Vec<String>,
@@ -135,6 +139,7 @@ impl Store {
             page_size: h.page_size,
             pages_resident: 0,
             version: 0,
+            target_depth: 0,
         };
         let links = file.links.clone();
         Ok(Store {
@@ -149,6 +154,7 @@ impl Store {
             shift,
             reserve,
             reported: HashSet::new(),
+            target_depth: 0,
             stats: LoadStats::default(),
             warnings: Vec::new(),
             links,
@@ -218,10 +224,14 @@ impl Store {
         (r.min + Vec3::from(l.subspace_cell.map(|c| c as f32)) * size, size)
     }
 
-    fn selected(&self, req: &Request) -> Vec<usize> {
-        let mut out = Vec::new();
+    /// The links a request selects, and the depth they complete: the deepest
+    /// depth D ≤ the desired one at which every selected link starting at or
+    /// above D fits the budget (less the copy-on-write reserve). What does not
+    /// fit is least needed: the deepest levels go first.
+    fn selected(&self, req: &Request) -> (Vec<usize>, u32) {
+        let mut found: Vec<(u32, usize)> = Vec::new();
         if self.links.is_empty() {
-            return out;
+            return (Vec::new(), 0);
         }
         let mut todo = vec![0usize];
         while let Some(i) = todo.pop() {
@@ -229,8 +239,8 @@ impl Store {
             if self.state[i].failed || l.start_node_depth > req.depth {
                 continue;
             }
-            let (lo, size) = self.cube(l);
             if let Some(planes) = &req.frustum {
+                let (lo, size) = self.cube(l);
                 let outside = planes.iter().any(|p| {
                     let n = Vec3::new(p[0], p[1], p[2]);
                     // The cube corner furthest along the plane normal.
@@ -241,36 +251,29 @@ impl Store {
                     continue;
                 }
             }
-            out.push(i);
+            found.push((l.start_node_depth, i));
             todo.extend(l.children.iter().filter(|&&c| c != NONE).map(|&c| c as usize));
         }
-        // Nearest and coarsest first; parents always precede their children.
-        let key = |i: &usize| {
-            let (lo, size) = self.cube(&self.links[*i]);
-            let d = (req.eye.clamp(lo, lo + Vec3::splat(size)) - req.eye).length();
-            (self.links[*i].start_node_depth, d, *i)
-        };
-        let mut keyed: Vec<_> = out.iter().map(|i| (key(i), *i)).collect();
-        keyed.sort_by(|a, b| a.0 .0.cmp(&b.0 .0).then(a.0 .1.total_cmp(&b.0 .1)).then(a.0 .2.cmp(&b.0 .2)));
-        // Within the budget: distinct pages, minus the copy-on-write reserve.
+        found.sort_unstable();
         let allowed = self.pools.slots - self.reserve;
         let mut pages = HashSet::new();
-        let mut chosen = Vec::new();
-        let mut taken = HashSet::new();
-        for (_, i) in keyed {
-            let parent = self.links[i].parent;
-            if parent != NONE && !taken.contains(&(parent as usize)) {
-                continue;
+        let mut depth = req.depth;
+        let mut k = 0;
+        while k < found.len() {
+            let d = found[k].0;
+            let mut j = k;
+            while j < found.len() && found[j].0 == d {
+                pages.insert(self.page_of(found[j].1));
+                j += 1;
             }
-            let p = self.page_of(i);
-            if !pages.contains(&p) && pages.len() >= allowed {
-                continue;
+            if pages.len() > allowed {
+                depth = d.saturating_sub(1);
+                found.truncate(k);
+                break;
             }
-            pages.insert(p);
-            taken.insert(i);
-            chosen.push(i);
+            k = j;
         }
-        chosen
+        (found.into_iter().map(|(_, i)| i).collect(), depth)
     }
 
     fn reclaim(&mut self) {
@@ -287,7 +290,8 @@ impl Store {
     /// publishing. Call repeatedly until `pending` is zero.
     pub fn step(&mut self, req: &Request, max_pages: usize) -> Step {
         self.reclaim();
-        let wanted = self.selected(req);
+        let (wanted, depth) = self.selected(req);
+        self.target_depth = depth;
         let wanted_set: HashSet<usize> = wanted.iter().copied().collect();
         let mut step = Step::default();
         let mut fresh: HashSet<u32> = HashSet::new();
@@ -390,7 +394,11 @@ impl Store {
         }
         self.stats.build_seconds += t_build.elapsed().as_secs_f64();
         step.pending = wanted.iter().filter(|&&s| !self.state[s].loaded && !self.state[s].failed).count();
-        if step.loaded + step.unloaded > 0 || !retire.is_empty() {
+        step.depth = depth;
+        if step.loaded + step.unloaded > 0
+            || !retire.is_empty()
+            || self.published.load().target_depth != depth
+        {
             self.publish(retire);
         }
         step
@@ -472,6 +480,7 @@ impl Store {
             page_size: h.page_size,
             pages_resident: self.table.iter().filter(|&&s| s != NOT_LOADED).count(),
             version: self.version,
+            target_depth: self.target_depth,
         });
         let old = self.published.swap(snap);
         self.retired.push_back((old, retire));
@@ -600,6 +609,25 @@ mod tests {
                 assert_eq!(s.resident_pages(), 0);
             }
         }
+    }
+
+    #[test]
+    fn a_budget_too_small_for_the_desired_depth_completes_a_shallower_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = sample_file(dir.path(), 16);
+        let cam = Camera::framing(&flat.root, 48, 36);
+        let mut s = Store::open(&p, Some(30 * page_bytes(16))).unwrap();
+        let req = Request { eye: cam.eye, frustum: Some(cam.frustum_planes()), depth: 7 };
+        let mut step = s.step(&req, 5);
+        while step.pending > 0 {
+            step = s.step(&req, 5);
+        }
+        assert!(step.depth < 7 && step.depth > 0, "depth {}", step.depth);
+        let snap = s.snapshot();
+        assert_eq!(snap.target_depth, step.depth);
+        let (a, b) = (frame(&flat, &cam, step.depth), frame(&*snap, &cam, step.depth));
+        assert_eq!(a.index, b.index);
+        assert!(snap.resident_bytes() <= 30 * page_bytes(16));
     }
 
     #[test]

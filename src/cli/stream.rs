@@ -1,0 +1,138 @@
+//! `svocast render --stream`: frames render from whatever the loader thread has
+//! published while it pages subspaces in and out (thesis 3.2.3, 4.2). Each
+//! frame's nearest depth sets the desired depth of the next request, so that one
+//! node covers about one pixel.
+
+use super::render::{camera_for, write_png, RenderArgs, TraceFrame};
+use crate::render::{shade, Frame, Shading, Targets};
+use crate::store::{Request, Store, Streamer};
+use crate::traverse::Algo;
+use crate::util::stats;
+use anyhow::Result;
+use std::path::Path;
+use std::time::Instant;
+
+/// The desired depth for a frame: one node per pixel at the nearest hit, or,
+/// before anything is hit, at the root cube's nearest point.
+fn desired_depth(
+    frame: &Frame,
+    camera: &crate::render::Camera,
+    root: &crate::octree::RootCube,
+    levels: u32,
+) -> u32 {
+    let nearest = frame.depth.iter().copied().filter(|d| d.is_finite()).fold(f32::INFINITY, f32::min);
+    let z = if nearest.is_finite() {
+        nearest
+    } else {
+        (camera.eye.clamp(root.min, root.max()) - camera.eye).length()
+    };
+    camera.lod_depth(root, levels, z)
+}
+
+pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::ThreadPool) -> Result<()> {
+    let budget = a.memory_budget.map(|mb| (mb * 1e6) as u64);
+    let store = Store::open(path, budget)?;
+    let (root, levels) = (store.root(), store.levels());
+    let disk = store.disk_bytes();
+    let camera = camera_for(a, &root)?;
+    let stop = a.stop_depth.unwrap_or(levels).min(levels);
+    let algo = a.algo.unwrap_or_else(Algo::fastest);
+    let streamer = Streamer::start(store);
+    let t_start = Instant::now();
+    let request = |depth: u32| {
+        streamer.request(Request {
+            eye: camera.eye,
+            frustum: Some(camera.frustum_planes()),
+            depth: depth.min(stop),
+        })
+    };
+    let start_depth = desired_depth(&Frame::default(), &camera, &root, levels);
+    request(start_depth);
+    // The depth target drives the level of detail, so streaming always fills it.
+    let targets = Targets { depth: true, cost: false };
+    let mut frame = Frame::default();
+    let mut ms = Vec::new();
+    let mut filled_at: Option<f64> = None;
+    let max_frames = if a.until_loaded { a.frames.max(100_000) } else { a.frames };
+    let mut n = 0;
+    let mut last_snapshot = streamer.snapshot();
+    while n < max_frames {
+        let snap = streamer.snapshot();
+        let t = Instant::now();
+        // Stop where the loader is completing, so the finished picture is the
+        // full load's at that depth; until then non-resident nodes stop rays early.
+        let stop = stop.min(snap.target_depth);
+        pool.install(|| {
+            algo.dispatch(TraceFrame { store: &*snap, camera: &camera, stop, targets, frame: &mut frame })
+        });
+        let frame_ms = t.elapsed().as_secs_f64() * 1e3;
+        ms.push(frame_ms);
+        let want = desired_depth(&frame, &camera, &root, levels);
+        request(want);
+        for w in streamer.take_warnings() {
+            eprintln!("warning: {w}");
+        }
+        let pending = streamer.pending();
+        let loaded = streamer.idle() && pending == 0;
+        if loaded && filled_at.is_none() {
+            filled_at = Some(t_start.elapsed().as_secs_f64());
+        }
+        if a.json {
+            let j = serde_json::json!({
+                "frame": n, "ms": frame_ms, "resident_bytes": snap.resident_bytes(),
+                "pages_resident": snap.pages_resident, "pending_loads": pending,
+                "hit_pixels": frame.hit_pixels(), "desired_depth": want, "target_depth": snap.target_depth,
+                "snapshot": snap.version,
+                "elapsed_s": t_start.elapsed().as_secs_f64(),
+            });
+            println!("{j}");
+        }
+        last_snapshot = snap;
+        n += 1;
+        if a.until_loaded && n >= a.frames && loaded {
+            break;
+        }
+    }
+    let mut pixels = Vec::new();
+    let shading = Shading { view: a.view.into(), ..Shading::default() };
+    pool.install(|| shade(&*last_snapshot, &camera, &frame, &shading, &mut pixels));
+    write_png(&a.output, a.width, a.height, &pixels)?;
+    let ls = streamer.stats();
+    let (best, median) = (stats::best(&ms), stats::median(&ms));
+    let rays = (a.width * a.height) as f64;
+    let mb = |b: u64| b as f64 / 1e6;
+    eprintln!(
+        "{}: streamed {n} frames ({}x{}, {} , {threads} threads): median {median:.2} ms; read {} pages ({:.1} MB) at {:.0} MB/s; {} resident pages ({:.1} MB of a {:.1} MB budget); {}",
+        path.display(),
+        a.width,
+        a.height,
+        algo.name(),
+        ls.pages_read,
+        mb(ls.bytes_read),
+        mb(ls.bytes_read) / ls.read_seconds.max(1e-9),
+        last_snapshot.pages_resident,
+        mb(last_snapshot.resident_bytes()),
+        mb(streamer.capacity_bytes()),
+        match filled_at {
+            Some(s) => format!("loading finished after {s:.2} s"),
+            None => format!("{} loads pending", streamer.pending()),
+        }
+    );
+    if a.json {
+        let j = serde_json::json!({
+            "summary": true, "input": path, "algo": algo.name(), "width": a.width, "height": a.height,
+            "threads": threads, "frames": n, "best_ms": best, "median_ms": median,
+            "mrays_per_s": rays / median / 1e3, "hit_pixels": frame.hit_pixels(),
+            "resident_bytes": last_snapshot.resident_bytes(), "pages_resident": last_snapshot.pages_resident,
+            "budget_bytes": streamer.capacity_bytes(), "pending_loads": streamer.pending(),
+            "pages_read": ls.pages_read, "bytes_read": ls.bytes_read, "read_seconds": ls.read_seconds,
+            "build_seconds": ls.build_seconds, "load_mb_per_s": mb(ls.bytes_read) / ls.read_seconds.max(1e-9),
+            "pages_per_s": ls.pages_read as f64 / (ls.read_seconds + ls.build_seconds).max(1e-9),
+            "loaded_after_s": filled_at, "damaged_pages": ls.damaged_pages, "disk_bytes": disk,
+            "target_depth": last_snapshot.target_depth,
+            "peak_rss_bytes": crate::util::mem::peak_rss_bytes(),
+        });
+        println!("{j}");
+    }
+    Ok(())
+}
