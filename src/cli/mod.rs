@@ -76,6 +76,13 @@ struct InfoArgs {
 
 /// Entry point of the binary: errors become one line on stderr and exit code 1.
 pub fn main() -> ExitCode {
+    // Like other Unix tools, end quietly when the reader of stdout goes away
+    // (`svocast render --json | head`) instead of failing on every write.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of one signal at start-up.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Voxelize(a) => voxelize_cmd(a),
@@ -116,8 +123,11 @@ pub(crate) fn is_svo(path: &Path) -> bool {
 }
 
 fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
-    if a.page_size == 0 {
-        bail!("--page-size must be at least 1");
+    if !a.page_size.is_power_of_two() {
+        bail!(
+            "--page-size must be a power of two (the page table splits node indices with shifts), not {}",
+            a.page_size
+        );
     }
     let t_load = Instant::now();
     let mesh = Mesh::load(&a.mesh)?;
@@ -151,16 +161,15 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
 
 fn info_cmd(a: InfoArgs) -> Result<()> {
     let tree = file::read(&a.file)?;
-    let disk = std::fs::metadata(&a.file).with_context(|| format!("{}", a.file.display()))?.len();
-    let mut f = std::fs::File::open(&a.file)?;
-    let header = file::read_header(&mut f, &a.file, disk)?;
+    let svo = file::SvoFile::open(&a.file)?;
+    let (header, disk) = (&svo.header, svo.disk_bytes);
     if a.json {
         let j = serde_json::json!({
             "file": a.file, "version": header.version, "levels": tree.levels,
             "root_min": tree.root.min.to_array(), "root_size": tree.root.size,
             "nodes": tree.node_count(), "nodes_per_level": tree.nodes_per_level,
             "disk_bytes": disk, "runtime_bytes": tree.runtime_bytes(),
-            "page_size": header.page_size, "pages": header.page_count,
+            "page_size": header.page_size, "pages": header.page_count, "subspaces": svo.links.len(),
         });
         println!("{j}");
     } else {
@@ -173,7 +182,12 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             tree.nodes_per_level.last().unwrap_or(&0)
         );
         println!("  per level   {:?}", tree.nodes_per_level);
-        println!("  pages       {} of {} nodes", header.page_count, header.page_size);
+        println!(
+            "  pages       {} of {} nodes, {} subspace links",
+            header.page_count,
+            header.page_size,
+            svo.links.len()
+        );
         println!("  disk        {:.2} MB", disk as f64 / 1e6);
         println!("  run-time    {:.2} MB", tree.runtime_bytes() as f64 / 1e6);
     }

@@ -49,12 +49,12 @@ pub(crate) struct RenderArgs {
     #[arg(long, default_value_t = 768)]
     pub(crate) height: u32,
     /// Camera position (default: frames the model).
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub(crate) eye: Option<Vec3>,
     /// Point looked at (default: the model's centre).
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub(crate) target: Option<Vec3>,
-    #[arg(long, value_parser = parse_vec3, default_value = "0,1,0")]
+    #[arg(long, value_parser = parse_vec3, default_value = "0,1,0", allow_hyphen_values = true)]
     pub(crate) up: Vec3,
     /// Vertical field of view, degrees.
     #[arg(long, default_value_t = 40.0)]
@@ -237,15 +237,7 @@ fn render<S: NodeStore>(
     pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
     let shade_ms = t_shade.elapsed().as_secs_f64() * 1e3;
 
-    write_png(&a.output, a.width, a.height, &pixels)?;
-    if let Some(p) = &a.depth_out {
-        pfm::write(p, a.width as usize, a.height as usize, &frame.depth)
-            .with_context(|| format!("{}", p.display()))?;
-    }
-    if let Some(p) = &a.index_out {
-        let bytes: Vec<u8> = frame.index.iter().flat_map(|i| i.to_le_bytes()).collect();
-        atomic::write_all(p, &bytes).with_context(|| format!("{}", p.display()))?;
-    }
+    write_outputs(a, &frame, &pixels)?;
     let (best, median) = (stats::best(&ms), stats::median(&ms));
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
@@ -289,7 +281,21 @@ impl<S: NodeStore> AlgoVisitor for TraceFrame<'_, S> {
     }
 }
 
-pub(crate) fn write_png(path: &std::path::Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
+/// Writes the PNG and whichever render targets were asked for.
+pub(crate) fn write_outputs(a: &RenderArgs, frame: &Frame, pixels: &[u32]) -> Result<()> {
+    write_png(&a.output, a.width, a.height, pixels)?;
+    if let Some(p) = &a.depth_out {
+        pfm::write(p, a.width as usize, a.height as usize, &frame.depth)
+            .with_context(|| format!("{}", p.display()))?;
+    }
+    if let Some(p) = &a.index_out {
+        let bytes: Vec<u8> = frame.index.iter().flat_map(|i| i.to_le_bytes()).collect();
+        atomic::write_all(p, &bytes).with_context(|| format!("{}", p.display()))?;
+    }
+    Ok(())
+}
+
+fn write_png(path: &std::path::Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
     let rgb: Vec<u8> = pixels.iter().flat_map(|&p| unpack(p)).collect();
     let img = image::RgbImage::from_raw(w, h, rgb).expect("buffer matches size");
     let mut bytes = Vec::new();

@@ -3,7 +3,7 @@
 //! frame's nearest depth sets the desired depth of the next request, so that one
 //! node covers about one pixel.
 
-use super::render::{camera_for, write_png, RenderArgs, TraceFrame};
+use super::render::{camera_for, write_outputs, RenderArgs, TraceFrame};
 use crate::render::{shade, Frame, Shading, Targets};
 use crate::store::{Request, Store, Streamer};
 use crate::traverse::Algo;
@@ -96,7 +96,7 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
     let mut pixels = Vec::new();
     let shading = Shading { view: a.view.into(), ..Shading::default() };
     pool.install(|| shade(&*last_snapshot, &camera, &frame, &shading, &mut pixels));
-    write_png(&a.output, a.width, a.height, &pixels)?;
+    write_outputs(a, &frame, &pixels)?;
     let ls = streamer.stats();
     let (best, median) = (stats::best(&ms), stats::median(&ms));
     let rays = (a.width * a.height) as f64;
