@@ -10,6 +10,7 @@
 //! * [`octree`]: node formats, the hierarchy and the `.svo` file (thesis 3.1);
 //! * [`traverse`]: the ray traversals behind one interface (thesis 2.1, appendix A.1);
 //! * [`render`]: camera, the index/depth render targets and deferred shading (thesis 4.2);
+//! * [`viewer`]: the interactive window, `svocast view` (thesis 5.2);
 //! * [`cli`]: the `svocast` command;
 //! * [`util`]: support code shared by the above.
 
@@ -19,4 +20,5 @@ pub mod octree;
 pub mod render;
 pub mod traverse;
 pub mod util;
+pub mod viewer;
 pub mod voxelize;

@@ -2,6 +2,7 @@
 //! layer over the library.
 
 mod render;
+mod view;
 
 use crate::mesh::Mesh;
 use crate::octree::{file, Octree};
@@ -27,6 +28,8 @@ enum Command {
     Info(InfoArgs),
     /// Render an octree (or a mesh, voxelized in memory) to a PNG.
     Render(render::RenderArgs),
+    /// Open a window and fly around an octree (or a mesh, voxelized in memory).
+    View(view::ViewArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -80,6 +83,7 @@ pub fn main() -> ExitCode {
         Command::Voxelize(a) => voxelize_cmd(a),
         Command::Info(a) => info_cmd(a),
         Command::Render(a) => render::run(a),
+        Command::View(a) => view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -102,7 +102,7 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     }
 }
 
-fn parse_algo(s: &str) -> Result<Algo, String> {
+pub(crate) fn parse_algo(s: &str) -> Result<Algo, String> {
     Algo::from_name(s).ok_or_else(|| {
         let names: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
         format!("unknown traversal '{s}' (one of: {})", names.join(", "))

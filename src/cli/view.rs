@@ -1,0 +1,65 @@
+//! `svocast view`: the interactive viewer over an .svo, a mesh or the bundled model.
+
+use super::render::{load_input, parse_algo};
+use super::MethodArg;
+use crate::traverse::Algo;
+use crate::viewer::{self, Loaded, Options};
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct ViewArgs {
+    /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
+    /// Without it, the bundled Stanford bunny.
+    input: Option<PathBuf>,
+    #[arg(long, default_value_t = 1024)]
+    width: u32,
+    #[arg(long, default_value_t = 768)]
+    height: u32,
+    /// Octree depth when INPUT is a mesh.
+    #[arg(long, default_value_t = 9)]
+    levels: u32,
+    /// Voxelization method when INPUT is a mesh.
+    #[arg(long, value_enum, default_value_t = MethodArg::Conservative)]
+    method: MethodArg,
+    /// Start at this stop depth with automatic level of detail off.
+    #[arg(long)]
+    stop_depth: Option<u32>,
+    /// Traversal algorithm to start with (default: the fastest; T cycles).
+    #[arg(long, value_parser = parse_algo)]
+    algo: Option<Algo>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run the commands in FILE (frames N, key NAME, hold NAME N, screenshot PATH,
+    /// quit), then exit.
+    #[arg(long)]
+    script: Option<PathBuf>,
+    /// Write per-frame timings (tab-separated) to FILE at exit.
+    #[arg(long, hide = true)]
+    frame_log: Option<PathBuf>,
+}
+
+pub(crate) fn run(a: ViewArgs) -> Result<()> {
+    if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
+        bail!("--width and --height must be between 1 and 16384");
+    }
+    // Fail on a bad script or a missing display before spending time loading.
+    let script = a.script.as_deref().map(viewer::script::load).transpose()?;
+    viewer::check_display()?;
+    if let Some(n) = a.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("starting worker threads")?;
+    }
+    let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, false)?;
+    let opts = Options {
+        width: a.width,
+        height: a.height,
+        name,
+        stop_depth: a.stop_depth,
+        algo: a.algo,
+        script,
+        frame_log: a.frame_log,
+    };
+    viewer::run(&Loaded(Arc::new(tree)), opts)
+}

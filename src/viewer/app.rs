@@ -1,0 +1,439 @@
+//! The window loop: input → trace → shade → present, on the main thread, with
+//! the tracing and shading spread over rayon's global pool.
+
+use super::controls::{help_text, Action, Controls};
+use super::scene::{Scene, StreamingStats};
+use super::script::Command;
+use crate::octree::NodeStore;
+use crate::render::{shade, trace_frame_with, unpack, Camera, Frame, Shading, Targets, View};
+use crate::traverse::{Algo, AlgoVisitor, Traversal};
+use crate::util::{atomic, stats};
+use anyhow::{bail, Context, Result};
+use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How the viewer starts.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub width: u32,
+    pub height: u32,
+    /// Shown in the title bar.
+    pub name: String,
+    /// A fixed stop depth to start with (automatic LOD off).
+    pub stop_depth: Option<u32>,
+    pub algo: Option<Algo>,
+    pub script: Option<Vec<Command>>,
+    /// Per-frame timings as tab-separated text.
+    pub frame_log: Option<PathBuf>,
+}
+
+/// A frame step longer than this (a stall, a dragged window) moves the camera as
+/// if it took this long, so the view never jumps across the model.
+const MAX_STEP: f32 = 0.1;
+const TITLE_EVERY: Duration = Duration::from_millis(250);
+
+pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<()> {
+    let (w, h) = (opts.width, opts.height);
+    let mut window = Window::new("svocast", w as usize, h as usize, WindowOptions::default()).map_err(|e| {
+        anyhow::anyhow!(
+            "could not open a {w}x{h} window on DISPLAY={}: {e}; to render without a window use `svocast render`",
+            std::env::var("DISPLAY").unwrap_or_default()
+        )
+    })?;
+    // Frames are paced by rendering, not by minifb's default 250 Hz sleep.
+    window.set_target_fps(0);
+
+    let first = scene.snapshot();
+    let mut ctl = Controls::new(first.root_cube(), first.levels(), w, h);
+    drop(first);
+    if let Some(d) = opts.stop_depth {
+        ctl.auto_lod = false;
+        ctl.stop_depth = d.clamp(1, ctl.levels.max(1));
+    }
+    if let Some(a) = opts.algo {
+        ctl.algo = a;
+    }
+    let shading = Shading::default();
+    let mut pixels = vec![crate::render::pack(shading.background); (w * h) as usize];
+    let mut frame = Frame::default();
+    let mut script = opts.script.map(Script::new);
+    let mut log = FrameLog::default();
+    let mut mouse: Option<(f32, f32)> = None;
+    let mut last = Instant::now();
+    let mut title = Title::default();
+    eprintln!("svocast view: {} at {w}x{h}; press H for the controls", opts.name);
+
+    let outcome = 'frames: loop {
+        if !window.is_open() {
+            break 'frames Ok(());
+        }
+        let t0 = Instant::now();
+        let dt = (t0 - last).as_secs_f32().min(MAX_STEP);
+        last = t0;
+
+        for key in window.get_keys_pressed(KeyRepeat::No) {
+            match handle_key(&mut ctl, key, &pixels, w, h) {
+                Ok(true) => break 'frames Ok(()),
+                Ok(false) => {}
+                Err(e) => break 'frames Err(e),
+            }
+        }
+        let mut held = window.get_keys();
+        if let Some(s) = &script {
+            held.extend(s.held());
+        }
+        let drag = if window.get_mouse_down(MouseButton::Left) {
+            let pos = window.get_mouse_pos(MouseMode::Pass);
+            let d = match (mouse, pos) {
+                (Some(a), Some(b)) => (b.0 - a.0, b.1 - a.1),
+                _ => (0.0, 0.0),
+            };
+            mouse = pos;
+            d
+        } else {
+            mouse = None;
+            (0.0, 0.0)
+        };
+        ctl.step(&held, dt, drag, h);
+
+        // Depth is traced only when something reads it.
+        let targets = Targets { depth: ctl.auto_lod || ctl.view.needs_depth(), cost: ctl.view.needs_cost() };
+        let store = scene.snapshot();
+        let camera = ctl.camera(w, h);
+        let stop = ctl.stop_depth;
+        let t_trace = Instant::now();
+        ctl.algo.dispatch(TraceFrame { store: &*store, camera: &camera, stop, targets, frame: &mut frame });
+        let t_shade = Instant::now();
+        let sh = Shading { view: ctl.view, ..shading };
+        shade(&*store, &camera, &frame, &sh, &mut pixels);
+        let t_present = Instant::now();
+        if targets.depth {
+            ctl.update_lod(nearest_hit(&frame), h);
+        }
+        let streaming = scene.streaming();
+        drop(store);
+        if let Err(e) = window.update_with_buffer(&pixels, w as usize, h as usize) {
+            break 'frames Err(anyhow::anyhow!("presenting the frame: {e}"));
+        }
+        let t_end = Instant::now();
+        let rec = FrameRecord {
+            total_ms: ms(t_end - t0),
+            trace_ms: ms(t_shade - t_trace),
+            shade_ms: ms(t_present - t_shade),
+            present_ms: ms(t_end - t_present),
+            stop_depth: stop,
+            algo: ctl.algo,
+            view: ctl.view,
+        };
+        log.frames.push(rec);
+        title.frame(t_end, rec.trace_ms);
+        if t_end.duration_since(title.shown) >= TITLE_EVERY || log.frames.len() == 1 {
+            window.set_title(&title.text(&opts.name, &ctl, w * h, &streaming));
+            title.shown = t_end;
+        }
+
+        if let Some(s) = &mut script {
+            match s.after_frame(&mut ctl, &pixels, w, h) {
+                Ok(true) => {}
+                Ok(false) => break 'frames Ok(()),
+                Err(e) => break 'frames Err(e),
+            }
+        }
+    };
+    log.finish(w, h, opts.frame_log.as_deref())?;
+    outcome
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// One key press, from the window or a script. Returns whether to quit.
+fn handle_key(ctl: &mut Controls, key: Key, pixels: &[u32], w: u32, h: u32) -> Result<bool> {
+    let before = status(ctl);
+    match ctl.press(key) {
+        Some(Action::Quit) => return Ok(true),
+        Some(Action::Help) => print!("{}", help_text()),
+        Some(Action::Screenshot) => {
+            let path = next_shot_name();
+            write_png(&path, w, h, pixels)?;
+            eprintln!("saved {}", path.display());
+        }
+        None => {}
+    }
+    let after = status(ctl);
+    if after != before {
+        eprintln!("view: {after}");
+    }
+    Ok(false)
+}
+
+/// Stop depth, algorithm and view, as the title bar and the key log show them.
+fn status(ctl: &Controls) -> String {
+    format!(
+        "depth {}/{}{} | {} | {}",
+        ctl.stop_depth,
+        ctl.levels,
+        if ctl.auto_lod { " auto" } else { "" },
+        ctl.algo.name(),
+        view_name(ctl.view)
+    )
+}
+
+pub fn view_name(v: View) -> &'static str {
+    match v {
+        View::Shaded => "shaded",
+        View::Normals => "normals",
+        View::DepthNear => "depth near",
+        View::DepthFar => "depth far",
+        View::NodeIndex => "node index",
+        View::Cost => "cost",
+    }
+}
+
+fn nearest_hit(frame: &Frame) -> Option<f32> {
+    let z = frame.depth.par_iter().copied().filter(|d| d.is_finite()).reduce(|| f32::INFINITY, f32::min);
+    z.is_finite().then_some(z)
+}
+
+/// One frame's tracing, generic over the traversal and the store.
+struct TraceFrame<'a, S: NodeStore + ?Sized> {
+    store: &'a S,
+    camera: &'a Camera,
+    stop: u32,
+    targets: Targets,
+    frame: &'a mut Frame,
+}
+
+impl<S: NodeStore + ?Sized> AlgoVisitor for TraceFrame<'_, S> {
+    type Output = ();
+    fn visit<T: Traversal>(self) {
+        trace_frame_with::<T, S>(self.store, self.camera, self.stop, self.targets, self.frame)
+    }
+}
+
+/// The first free `svocast-shot-NNN.png` in the current directory.
+fn next_shot_name() -> PathBuf {
+    (0u32..)
+        .map(|i| PathBuf::from(format!("svocast-shot-{i:03}.png")))
+        .find(|p| !p.exists())
+        .expect("some number is free")
+}
+
+pub(crate) fn write_png(path: &Path, w: u32, h: u32, pixels: &[u32]) -> Result<()> {
+    let rgb: Vec<u8> = pixels.iter().flat_map(|&p| unpack(p)).collect();
+    let img = image::RgbImage::from_raw(w, h, rgb).context("screenshot buffer does not match the window")?;
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;
+    atomic::write_all(path, &bytes).with_context(|| format!("writing screenshot {}", path.display()))
+}
+
+/// A running script: commands run between frames until one asks for frames.
+struct Script {
+    commands: std::vec::IntoIter<Command>,
+    frames_left: u32,
+    /// Keys held down by the script, with the frames they stay down for.
+    holds: Vec<(Key, u32)>,
+}
+
+impl Script {
+    fn new(commands: Vec<Command>) -> Script {
+        Script { commands: commands.into_iter(), frames_left: 0, holds: Vec::new() }
+    }
+
+    fn held(&self) -> impl Iterator<Item = Key> + '_ {
+        self.holds.iter().map(|&(k, _)| k)
+    }
+
+    /// Called after each presented frame; returns whether to keep running.
+    fn after_frame(&mut self, ctl: &mut Controls, pixels: &[u32], w: u32, h: u32) -> Result<bool> {
+        for hold in &mut self.holds {
+            hold.1 -= 1;
+        }
+        self.holds.retain(|&(_, n)| n > 0);
+        self.frames_left = self.frames_left.saturating_sub(1);
+        while self.frames_left == 0 {
+            let Some(cmd) = self.commands.next() else { return Ok(false) };
+            match cmd {
+                Command::Frames(n) => self.frames_left = n,
+                // A press, then held through the next frame like a tapped key.
+                Command::Key(k) => {
+                    if handle_key(ctl, k, pixels, w, h)? {
+                        return Ok(false);
+                    }
+                    self.holds.push((k, 1));
+                }
+                Command::Hold(k, n) => {
+                    if handle_key(ctl, k, pixels, w, h)? {
+                        return Ok(false);
+                    }
+                    if n > 0 {
+                        self.holds.push((k, n));
+                    }
+                    self.frames_left = n;
+                }
+                Command::Screenshot(p) => {
+                    write_png(&p, w, h, pixels)?;
+                    eprintln!("saved {}", p.display());
+                }
+                Command::Quit => return Ok(false),
+            }
+        }
+        Ok(true)
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct FrameRecord {
+    total_ms: f64,
+    trace_ms: f64,
+    shade_ms: f64,
+    present_ms: f64,
+    stop_depth: u32,
+    algo: Algo,
+    view: View,
+}
+
+#[derive(Default)]
+struct FrameLog {
+    frames: Vec<FrameRecord>,
+}
+
+impl FrameLog {
+    /// Writes the per-frame log and prints a summary to stderr.
+    fn finish(&self, w: u32, h: u32, path: Option<&Path>) -> Result<()> {
+        if let Some(p) = path {
+            let mut s =
+                String::from("frame\ttotal_ms\ttrace_ms\tshade_ms\tpresent_ms\tstop_depth\talgo\tview\n");
+            for (i, f) in self.frames.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{i}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{}\t{}\t{}",
+                    f.total_ms,
+                    f.trace_ms,
+                    f.shade_ms,
+                    f.present_ms,
+                    f.stop_depth,
+                    f.algo.name(),
+                    view_name(f.view)
+                );
+            }
+            atomic::write_all(p, s.as_bytes())
+                .with_context(|| format!("writing frame log {}", p.display()))?;
+        }
+        // The first frame maps the window and warms caches; it is left out.
+        let rest = self.frames.get(1..).unwrap_or(&[]);
+        if rest.is_empty() {
+            return Ok(());
+        }
+        let total: Vec<f64> = rest.iter().map(|f| f.total_ms).collect();
+        let trace: Vec<f64> = rest.iter().map(|f| f.trace_ms).collect();
+        let med = stats::median(&total);
+        eprintln!(
+            "svocast view: {} frames at {w}x{h} (first left out): frame median {med:.2} ms, p90 {:.2} ms, max {:.2} ms, {:.1} fps; trace median {:.2} ms, {:.1} Mrays/s",
+            rest.len(),
+            percentile(&total, 0.9),
+            total.iter().copied().fold(0.0, f64::max),
+            1e3 / med,
+            stats::median(&trace),
+            (w * h) as f64 / stats::median(&trace) / 1e3
+        );
+        Ok(())
+    }
+}
+
+/// Nearest-rank percentile.
+fn percentile(v: &[f64], q: f64) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let i = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1;
+    s[i]
+}
+
+/// Frame rate over the last half second, for the title bar.
+struct Title {
+    recent: std::collections::VecDeque<(Instant, f64)>,
+    shown: Instant,
+}
+
+impl Default for Title {
+    fn default() -> Self {
+        Title { recent: Default::default(), shown: Instant::now() }
+    }
+}
+
+impl Title {
+    fn frame(&mut self, at: Instant, trace_ms: f64) {
+        self.recent.push_back((at, trace_ms));
+        while self.recent.len() > 2
+            && at.duration_since(self.recent.front().expect("non-empty").0) > Duration::from_millis(500)
+        {
+            self.recent.pop_front();
+        }
+    }
+
+    fn text(&self, name: &str, ctl: &Controls, rays: u32, streaming: &StreamingStats) -> String {
+        let n = self.recent.len();
+        let fps = match (self.recent.front(), self.recent.back()) {
+            (Some(a), Some(b)) if n > 1 => (n - 1) as f64 / b.0.duration_since(a.0).as_secs_f64().max(1e-9),
+            _ => 0.0,
+        };
+        let trace_ms = self.recent.iter().map(|r| r.1).sum::<f64>() / n.max(1) as f64;
+        let mut t = format!(
+            "svocast | {name} | {fps:.1} fps | {:.1} Mrays/s | {}",
+            rays as f64 / trace_ms / 1e3,
+            status(ctl)
+        );
+        t.push_str(&streaming_text(streaming));
+        t
+    }
+}
+
+/// The streaming store's figures, only those it reports.
+fn streaming_text(s: &StreamingStats) -> String {
+    let mut t = String::new();
+    if let Some(b) = s.resident_bytes {
+        let _ = write!(t, " | resident {:.1} MB", b as f64 / 1e6);
+    }
+    if let Some(p) = s.pending_loads {
+        let _ = write!(t, " | {p} loads pending");
+    }
+    t
+}
+
+/// Refuses early, before any loading, when there is no display to open.
+pub fn check_display() -> Result<()> {
+    let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    if !set("DISPLAY") {
+        let why = if set("WAYLAND_DISPLAY") {
+            "it needs an X11 display (DISPLAY is unset; under Wayland, XWayland provides one)"
+        } else {
+            "there is no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+        };
+        bail!("`svocast view` opens a window, but {why}; to render to a PNG without a display use `svocast render`");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streaming_figures_show_only_when_present() {
+        assert_eq!(streaming_text(&StreamingStats::default()), "");
+        let s = StreamingStats { resident_bytes: Some(12_500_000), pending_loads: Some(3) };
+        assert_eq!(streaming_text(&s), " | resident 12.5 MB | 3 loads pending");
+    }
+
+    #[test]
+    fn percentile_is_nearest_rank() {
+        let v: Vec<f64> = (1..=10).map(f64::from).collect();
+        assert_eq!(percentile(&v, 0.9), 9.0);
+        assert_eq!(percentile(&v, 1.0), 10.0);
+        assert_eq!(percentile(&[5.0], 0.9), 5.0);
+    }
+}

@@ -1,0 +1,285 @@
+//! The viewer's state and what each key does to it. Window keys and script keys
+//! both go through [`Controls::press`] and [`Controls::step`], so a scripted press
+//! is indistinguishable from a real one.
+
+use crate::octree::RootCube;
+use crate::render::{Camera, View};
+use crate::traverse::Algo;
+use glam::Vec3;
+use minifb::Key;
+
+/// The keys and what they do, for `H` and the notes.
+pub const HELP: &[(&str, &str)] = &[
+    ("W / S", "move forward / back"),
+    ("A / D", "move left / right"),
+    ("Q / E", "move down / up"),
+    ("Shift", "move 4x faster"),
+    ("arrows, left-drag", "look (yaw / pitch)"),
+    ("Minus / Equal", "lower / raise the stop depth (turns automatic LOD off)"),
+    ("L", "toggle automatic level of detail"),
+    ("1 .. 6", "view: shaded, normals, depth near, depth far, node index, traversal cost"),
+    ("T", "next traversal algorithm"),
+    ("P", "save a screenshot svocast-shot-NNN.png"),
+    ("H", "print these controls"),
+    ("Esc", "quit"),
+];
+
+/// The controls as text, one key per line.
+pub fn help_text() -> String {
+    let mut s = String::from("svocast view controls:\n");
+    for (k, what) in HELP {
+        s.push_str(&format!("  {k:<18} {what}\n"));
+    }
+    s
+}
+
+/// What a key press asks of the application beyond changing [`Controls`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    Screenshot,
+    Help,
+    Quit,
+}
+
+/// Multiplier on movement speed while Shift is held.
+const FAST: f32 = 4.0;
+/// Arrow-key look rate, radians per second.
+const LOOK_RATE: f32 = 1.5;
+/// Pitch stays short of straight up or down, where yaw is undefined.
+const MAX_PITCH: f32 = 1.55;
+
+/// Camera pose, stop depth, view and algorithm: everything the keys change.
+#[derive(Clone, Debug)]
+pub struct Controls {
+    pub eye: Vec3,
+    /// Radians about +Y; 0 looks down −Z.
+    pub yaw: f32,
+    /// Radians above the horizon.
+    pub pitch: f32,
+    pub fov_deg: f32,
+    pub stop_depth: u32,
+    pub levels: u32,
+    pub auto_lod: bool,
+    pub view: View,
+    pub algo: Algo,
+    /// Model units per second at normal speed.
+    pub speed: f32,
+    root: RootCube,
+}
+
+impl Controls {
+    /// Starts looking along `svocast render`'s default view, from twice as far:
+    /// render's framing fills the picture, but a viewer starts with the whole model
+    /// in sight.
+    pub fn new(root: RootCube, levels: u32, width: u32, height: u32) -> Controls {
+        let c = Camera::framing(&root, width, height);
+        let f = c.forward();
+        Controls {
+            eye: c.target + (c.eye - c.target) * 2.0,
+            yaw: f.x.atan2(-f.z),
+            pitch: f.y.clamp(-1.0, 1.0).asin(),
+            fov_deg: c.fov_deg,
+            stop_depth: levels,
+            levels,
+            auto_lod: true,
+            view: View::Shaded,
+            algo: Algo::fastest(),
+            // Crossing the model takes about two seconds whatever its units.
+            speed: 0.5 * root.size,
+            root,
+        }
+    }
+
+    pub fn forward(&self) -> Vec3 {
+        let (sy, cy) = self.yaw.sin_cos();
+        let (sp, cp) = self.pitch.sin_cos();
+        Vec3::new(cp * sy, sp, -cp * cy)
+    }
+
+    pub fn camera(&self, width: u32, height: u32) -> Camera {
+        Camera::new(self.eye, self.eye + self.forward(), Vec3::Y, self.fov_deg, width, height)
+    }
+
+    pub fn root(&self) -> RootCube {
+        self.root
+    }
+
+    /// A key went down (a window key-press edge or a scripted `key`).
+    pub fn press(&mut self, key: Key) -> Option<Action> {
+        let view = match key {
+            Key::Key1 => Some(View::Shaded),
+            Key::Key2 => Some(View::Normals),
+            Key::Key3 => Some(View::DepthNear),
+            Key::Key4 => Some(View::DepthFar),
+            Key::Key5 => Some(View::NodeIndex),
+            Key::Key6 => Some(View::Cost),
+            _ => None,
+        };
+        if let Some(v) = view {
+            self.view = v;
+            return None;
+        }
+        match key {
+            Key::Minus | Key::NumPadMinus => {
+                self.auto_lod = false;
+                self.stop_depth = self.stop_depth.saturating_sub(1).max(1).min(self.levels);
+            }
+            Key::Equal | Key::NumPadPlus => {
+                self.auto_lod = false;
+                self.stop_depth = (self.stop_depth + 1).min(self.levels);
+            }
+            Key::L => self.auto_lod = !self.auto_lod,
+            Key::T => {
+                let all = Algo::ALL;
+                let i = all.iter().position(|&a| a == self.algo).unwrap_or(0);
+                self.algo = all[(i + 1) % all.len()];
+            }
+            Key::P => return Some(Action::Screenshot),
+            Key::H => return Some(Action::Help),
+            Key::Escape => return Some(Action::Quit),
+            _ => {}
+        }
+        None
+    }
+
+    /// Applies the keys held during a frame of `dt` seconds and a mouse drag of
+    /// `drag` pixels in a window `height` pixels tall.
+    pub fn step(&mut self, held: &[Key], dt: f32, drag: (f32, f32), height: u32) {
+        let down = |k: Key| held.contains(&k);
+        let axis = |neg: Key, pos: Key| (down(pos) as i32 - down(neg) as i32) as f32;
+        let fast = if down(Key::LeftShift) || down(Key::RightShift) { FAST } else { 1.0 };
+
+        // Dragging turns the view by the angle the dragged pixels subtend, so
+        // the point under the cursor stays under it.
+        let rad_per_px = self.fov_deg.to_radians() / height.max(1) as f32;
+        self.yaw += axis(Key::Left, Key::Right) * LOOK_RATE * dt - drag.0 * rad_per_px;
+        self.pitch += axis(Key::Down, Key::Up) * LOOK_RATE * dt + drag.1 * rad_per_px;
+        self.pitch = self.pitch.clamp(-MAX_PITCH, MAX_PITCH);
+        self.yaw = self.yaw.rem_euclid(std::f32::consts::TAU);
+
+        let f = self.forward();
+        let r = f.cross(Vec3::Y).normalize_or_zero();
+        let dir = f * axis(Key::S, Key::W) + r * axis(Key::A, Key::D) + Vec3::Y * axis(Key::Q, Key::E);
+        self.eye += dir.normalize_or_zero() * self.speed * fast * dt;
+    }
+
+    /// Automatic level of detail from the last frame's nearest hit distance.
+    pub fn update_lod(&mut self, nearest: Option<f32>, height: u32) {
+        if self.auto_lod {
+            if let Some(z) = nearest {
+                self.stop_depth =
+                    lod_depth(self.root.size, z, self.fov_deg, height, self.levels, self.stop_depth);
+            }
+        }
+    }
+}
+
+/// Slack, in levels, before automatic LOD leaves the current depth. Coarser nodes
+/// are entered nearer the eye, so without it a view at a threshold would flip
+/// between two depths every frame.
+const LOD_HYSTERESIS: f32 = 0.1;
+
+/// The stop depth at which a node at distance `z` covers about one pixel: the
+/// smallest d with root_size/2^d ≤ 2·z·tan(fov/2)/height, clamped to [1, levels].
+/// `current` is kept while it is within [`LOD_HYSTERESIS`] of that choice.
+pub fn lod_depth(root_size: f32, z: f32, fov_deg: f32, height: u32, levels: u32, current: u32) -> u32 {
+    let footprint = 2.0 * z.max(0.0) * (fov_deg.to_radians() * 0.5).tan() / height.max(1) as f32;
+    let hi = levels.max(1);
+    if !(footprint > 0.0) {
+        return hi;
+    }
+    // Node size ≤ footprint ⇔ d ≥ log2(size / footprint).
+    let ideal = (root_size / footprint).log2();
+    let d = (ideal.ceil().max(1.0) as u32).clamp(1, hi);
+    let c = current as f32;
+    if current != d
+        && (1..=hi).contains(&current)
+        && ideal > c - 1.0 - LOD_HYSTERESIS
+        && ideal < c + LOD_HYSTERESIS
+    {
+        return current;
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lod_picks_the_depth_whose_nodes_cover_a_pixel() {
+        // fov 90°: footprint = 2·z/height. z = 1, height 512 → 1/256 → 2^-8.
+        assert_eq!(lod_depth(1.0, 1.0, 90.0, 512, 12, 1), 8);
+        // Twice as far: one level coarser.
+        assert_eq!(lod_depth(1.0, 2.0, 90.0, 512, 12, 1), 7);
+        // Just nearer than the threshold needs the next level.
+        assert_eq!(lod_depth(1.0, 0.9, 90.0, 512, 12, 1), 9);
+        // Clamped to the tree and to at least depth 1.
+        assert_eq!(lod_depth(1.0, 1e-4, 90.0, 512, 10, 1), 10);
+        assert_eq!(lod_depth(1.0, 1e6, 90.0, 512, 10, 5), 1);
+        assert_eq!(lod_depth(1.0, 0.0, 90.0, 512, 10, 3), 10);
+    }
+
+    #[test]
+    fn lod_holds_its_depth_near_a_threshold() {
+        // ideal = 8.05: just over the 8 boundary, so 9 from afar but 8 is kept.
+        let z = 1.0 / 2f32.powf(0.05);
+        assert_eq!(lod_depth(1.0, z, 90.0, 512, 12, 1), 9);
+        assert_eq!(lod_depth(1.0, z, 90.0, 512, 12, 8), 8);
+        assert_eq!(lod_depth(1.0, z, 90.0, 512, 12, 9), 9);
+        assert_eq!(lod_depth(1.0, z * 0.5, 90.0, 512, 12, 8), 10);
+    }
+
+    fn controls() -> Controls {
+        Controls::new(RootCube { min: Vec3::ZERO, size: 2.0 }, 8, 320, 240)
+    }
+
+    #[test]
+    fn depth_keys_turn_automatic_lod_off_and_clamp() {
+        let mut c = controls();
+        assert!(c.auto_lod);
+        c.press(Key::Equal);
+        assert!(!c.auto_lod);
+        assert_eq!(c.stop_depth, 8);
+        for _ in 0..20 {
+            c.press(Key::Minus);
+        }
+        assert_eq!(c.stop_depth, 1);
+        c.press(Key::L);
+        assert!(c.auto_lod);
+        c.update_lod(Some(1.0), 240);
+        assert!(c.stop_depth > 1);
+    }
+
+    #[test]
+    fn views_algorithms_and_actions() {
+        let mut c = controls();
+        c.press(Key::Key3);
+        assert_eq!(c.view, View::DepthNear);
+        c.press(Key::Key6);
+        assert_eq!(c.view, View::Cost);
+        let a = c.algo;
+        for _ in 0..Algo::ALL.len() {
+            c.press(Key::T);
+        }
+        assert_eq!(c.algo, a, "T cycles through every algorithm");
+        assert_eq!(c.press(Key::Escape), Some(Action::Quit));
+        assert_eq!(c.press(Key::P), Some(Action::Screenshot));
+    }
+
+    #[test]
+    fn framing_pose_reproduces_the_cli_camera_and_movement_scales() {
+        let c = controls();
+        let framed = Camera::framing(&c.root(), 320, 240);
+        assert!((c.forward() - framed.forward()).length() < 1e-5);
+        let mut m = c.clone();
+        m.step(&[Key::W], 0.5, (0.0, 0.0), 240);
+        assert!(((m.eye - c.eye).length() - 0.5 * m.speed).abs() < 1e-5);
+        let mut f = c.clone();
+        f.step(&[Key::W, Key::LeftShift], 0.5, (0.0, 0.0), 240);
+        assert!(((f.eye - c.eye).length() - 2.0 * m.speed).abs() < 1e-5);
+        let mut l = c.clone();
+        l.step(&[Key::Right], 0.1, (0.0, 0.0), 240);
+        assert!(l.yaw != c.yaw && l.eye == c.eye);
+    }
+}
