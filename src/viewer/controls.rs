@@ -185,7 +185,7 @@ const LOD_HYSTERESIS: f32 = 0.1;
 pub fn lod_depth(root_size: f32, z: f32, fov_deg: f32, height: u32, levels: u32, current: u32) -> u32 {
     let footprint = 2.0 * z.max(0.0) * (fov_deg.to_radians() * 0.5).tan() / height.max(1) as f32;
     let hi = levels.max(1);
-    if !(footprint > 0.0) {
+    if footprint.is_nan() || footprint <= 0.0 {
         return hi;
     }
     // Node size ≤ footprint ⇔ d ≥ log2(size / footprint).
