@@ -32,16 +32,22 @@ pub(crate) struct ViewArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Run the commands in FILE (frames N, key NAME, hold NAME N, screenshot PATH,
-    /// quit), then exit.
+    /// Run the commands in FILE (frames N, key NAME, hold NAME[+NAME] N, screenshot
+    /// PATH, quit), then exit.
     #[arg(long)]
     script: Option<PathBuf>,
     /// Write per-frame timings (tab-separated) to FILE at exit.
     #[arg(long, hide = true)]
     frame_log: Option<PathBuf>,
+    /// Move as if each frame took SECONDS (reproducible scripted fly-throughs).
+    #[arg(long, hide = true)]
+    fixed_step: Option<f32>,
 }
 
 pub(crate) fn run(a: ViewArgs) -> Result<()> {
+    if a.fixed_step.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
+        bail!("--fixed-step must be a non-negative number of seconds");
+    }
     if a.width == 0 || a.height == 0 || a.width > 16384 || a.height > 16384 {
         bail!("--width and --height must be between 1 and 16384");
     }
@@ -60,6 +66,7 @@ pub(crate) fn run(a: ViewArgs) -> Result<()> {
         algo: a.algo,
         script,
         frame_log: a.frame_log,
+        fixed_step: a.fixed_step,
     };
     viewer::run(&Loaded(Arc::new(tree)), opts)
 }

@@ -28,6 +28,9 @@ pub struct Options {
     pub script: Option<Vec<Command>>,
     /// Per-frame timings as tab-separated text.
     pub frame_log: Option<PathBuf>,
+    /// Move as if every frame took this many seconds, so that a scripted
+    /// fly-through takes the same path at any frame rate.
+    pub fixed_step: Option<f32>,
 }
 
 /// A frame step longer than this (a stall, a dragged window) moves the camera as
@@ -71,7 +74,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<()> {
             break 'frames Ok(());
         }
         let t0 = Instant::now();
-        let dt = (t0 - last).as_secs_f32().min(MAX_STEP);
+        let dt = opts.fixed_step.unwrap_or_else(|| (t0 - last).as_secs_f32().min(MAX_STEP));
         last = t0;
 
         for key in window.get_keys_pressed(KeyRepeat::No) {
@@ -266,12 +269,14 @@ impl Script {
                     }
                     self.holds.push((k, 1));
                 }
-                Command::Hold(k, n) => {
-                    if handle_key(ctl, k, pixels, w, h)? {
-                        return Ok(false);
-                    }
-                    if n > 0 {
-                        self.holds.push((k, n));
+                Command::Hold(keys, n) => {
+                    for k in keys {
+                        if handle_key(ctl, k, pixels, w, h)? {
+                            return Ok(false);
+                        }
+                        if n > 0 {
+                            self.holds.push((k, n));
+                        }
                     }
                     self.frames_left = n;
                 }

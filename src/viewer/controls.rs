@@ -268,7 +268,7 @@ mod tests {
     }
 
     #[test]
-    fn framing_pose_reproduces_the_cli_camera_and_movement_scales() {
+    fn starts_along_the_cli_view_and_movement_scales() {
         let c = controls();
         let framed = Camera::framing(&c.root(), 320, 240);
         assert!((c.forward() - framed.forward()).length() < 1e-5);

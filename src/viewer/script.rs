@@ -5,7 +5,7 @@
 //! # comment
 //! frames N          render N frames
 //! key NAME          press and release a key (minifb `Key` names: W, Minus, Key1, Escape)
-//! hold NAME N       hold a key down for N frames (a fly-through)
+//! hold NAME N       hold a key down for N frames (a fly-through); NAME+NAME holds several
 //! screenshot PATH   save the frame on screen as a PNG
 //! quit              exit 0
 //! ```
@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub enum Command {
     Frames(u32),
     Key(Key),
-    Hold(Key, u32),
+    Hold(Vec<Key>, u32),
     Screenshot(PathBuf),
     Quit,
 }
@@ -51,7 +51,7 @@ fn parse_line(line: &str) -> Result<Command> {
     Ok(match (verb, &args[..]) {
         ("frames", [n]) => Command::Frames(count(n)?),
         ("key", [k]) => Command::Key(key_from_name(k)?),
-        ("hold", [k, n]) => Command::Hold(key_from_name(k)?, count(n)?),
+        ("hold", [k, n]) => Command::Hold(k.split('+').map(key_from_name).collect::<Result<_>>()?, count(n)?),
         // A path may contain spaces.
         ("screenshot", [_, ..]) => Command::Screenshot(PathBuf::from(line["screenshot".len()..].trim())),
         ("quit", []) => Command::Quit,
@@ -95,13 +95,13 @@ mod tests {
 
     #[test]
     fn parses_commands_comments_and_blank_lines() {
-        let s = "# fly\n\nframes 3\nkey Minus  # lower\nhold W 10\nscreenshot out dir/a.png\nquit\n";
+        let s = "# fly\n\nframes 3\nkey Minus  # lower\nhold W+Left 10\nscreenshot out dir/a.png\nquit\n";
         assert_eq!(
             parse(s).unwrap(),
             vec![
                 Command::Frames(3),
                 Command::Key(Key::Minus),
-                Command::Hold(Key::W, 10),
+                Command::Hold(vec![Key::W, Key::Left], 10),
                 Command::Screenshot("out dir/a.png".into()),
                 Command::Quit
             ]
