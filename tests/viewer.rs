@@ -109,7 +109,7 @@ fn scripted_viewer_draws_the_model_and_keys_change_it() {
     let dir = tempfile::tempdir().unwrap();
     let script = "\
 # pin the stop depth at the leaves (automatic LOD may start a level short), draw,
-# then lower it four levels, then the normals view
+# then lower it four levels, then the normals view, a P screenshot and Esc
 key Equal
 key Equal
 frames 3
@@ -123,7 +123,11 @@ screenshot coarse.png
 key Key2
 frames 2
 screenshot normals.png
-quit
+key P
+# Esc quits at once: what follows never runs.
+key Escape
+frames 50
+screenshot never.png
 ";
     std::fs::write(dir.path().join("s.txt"), script).unwrap();
     let o = view(
@@ -132,7 +136,9 @@ quit
         &["--width", "320", "--height", "240", "--levels", "8", "--script", "s.txt"],
     );
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "the script's quit exits 0: {err}");
+    assert_eq!(o.status.code(), Some(0), "Esc exits 0: {err}");
+    assert!(!dir.path().join("never.png").exists(), "Esc quit before the rest of the script");
+    let shot = rgb(&dir.path().join("svocast-shot-000.png"));
     assert!(!err.contains("panicked"), "{err}");
     assert!(err.contains("depth 4/8"), "four Minus presses from depth 8 reach depth 4: {err}");
 
@@ -155,6 +161,7 @@ quit
     eprintln!("flat pairs: depth 8 {ff:.2}, depth 4 {fc:.2}; colours {cf} vs {cc}");
     let greys = normals.pixels().filter(|p| p.0 != bg && p.0[0] == p.0[1] && p.0[1] == p.0[2]).count();
     assert!(greys < model / 10, "normals are coloured, not grey: {greys} grey pixels");
+    assert!(shot == normals, "P saves the frame on screen");
 }
 
 #[test]
