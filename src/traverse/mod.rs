@@ -1,12 +1,14 @@
 //! Ray traversals of the octree, behind one interface ([`Traversal`]).
 //!
 //! * [`scalar`]: the thesis's single-ray traversal (section 2.1, appendix A.1.1–A.1.2);
+//! * [`esvo`]: the benchmark traversal of Laine and Karras (thesis 2.3.1, 5.3);
 //! * [`reference`]: an independent f64 brute-force caster the fast ones are checked against.
 //!
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
 //! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,
 //! or the deepest resident node) and the distance at which the ray enters it.
 
+pub mod esvo;
 pub mod reference;
 pub mod scalar;
 #[doc(hidden)]
@@ -100,13 +102,15 @@ pub trait Traversal: Sync {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Algo {
     Scalar,
+    Esvo,
 }
 
 impl Algo {
-    pub const ALL: &'static [Algo] = &[Algo::Scalar];
+    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Esvo];
     pub fn name(self) -> &'static str {
         match self {
             Algo::Scalar => scalar::Scalar::NAME,
+            Algo::Esvo => esvo::Esvo::NAME,
         }
     }
     pub fn from_name(name: &str) -> Option<Algo> {
@@ -122,6 +126,7 @@ impl Algo {
     pub fn dispatch<V: AlgoVisitor>(self, v: V) -> V::Output {
         match self {
             Algo::Scalar => v.visit::<scalar::Scalar>(),
+            Algo::Esvo => v.visit::<esvo::Esvo>(),
         }
     }
 }

@@ -1,0 +1,485 @@
+//! The benchmark traversal of the thesis (section 2.3.1, compared in section 5.3,
+//! Table 5.1): the sparse voxel octree traversal of Laine and Karras, "Efficient
+//! Sparse Voxel Octrees" (I3D 2010), written from the paper's description and run
+//! on this crate's node data.
+//!
+//! * The root cube is mapped to [1, 2]³, where every cell corner is a float whose
+//!   bit pattern is the cell's position: a cell at scale `s` (edge 2^(s−23)) has
+//!   its low `s` mantissa bits zero.
+//! * The ray is mirrored on every axis where it runs positive, so in the mirrored
+//!   frame it runs negative on all three: the exit planes of a cell are always its
+//!   low faces, the cell's corner `pos`. The octant mask records the mirrored axes.
+//! * Direction components smaller than 2⁻²³ become ±2⁻²³ with their sign (−0
+//!   becomes −2⁻²³), so no division is by zero and a ray lying in a plane is
+//!   treated as if tilted infinitesimally to the side its zero's sign points to.
+//! * A stack indexed by scale holds (parent, t_max) of every level descended
+//!   through; PUSH descends into the child the ray is in, ADVANCE steps every axis
+//!   whose exit plane is reached first (an edge or corner steps two or three axes
+//!   at once), and POP, when a step leaves the parent, finds the level to return to
+//!   as the highest bit in which the old and new positions' bit patterns differ.
+//!
+//! Child indices: in the mirrored frame `idx` has a bit set (x = 4, y = 2, z = 1,
+//! the thesis's order) when the child is in the mirrored upper half. On a mirrored
+//! axis the mirrored upper half is the original lower half, on the others it is
+//! the original upper half; the thesis's index has its bit set for the original
+//! lower half. So the thesis index is `idx ^ !octant` (bits of the axes not
+//! mirrored flip), computed once per ray as `flip`.
+//!
+//! Two choices differ from the paper for accuracy on a CPU, neither changing the
+//! algorithm: the ray starts at its entry point into the root (so the position in
+//! the plane-crossing formula is in [1, 2] and the ±2⁻²³ tilt moves it less than a
+//! leaf at 21 levels), and crossings are computed as (plane − p)·(−1/|d|), whose
+//! subtraction is exact in [1, 2], instead of the fused plane·c − bias with its
+//! cancellation.
+
+use super::{clip_root, Counters, Hit, RayPacket, Traversal};
+use crate::octree::{NodeStore, RootCube, NIL, NOT_RESIDENT};
+use glam::Vec3;
+
+/// The Laine–Karras traversal, applied to each lane of a packet in turn.
+pub struct Esvo;
+
+/// Scale of the root: the mantissa width, so positions in [1, 2] address cells
+/// down to 2⁻²³.
+const S_MAX: u32 = 23;
+
+/// 2⁻²³: the smallest direction component the traversal uses.
+const EPS: f32 = 1.0 / (1u32 << S_MAX) as f32;
+
+/// A ray visits at most a few cells per level per node it passes; this only
+/// guards against a float corner case looping forever.
+const MAX_ITERATIONS: u32 = 1 << 16;
+
+/// The root cube in the traversal's space.
+const UNIT_ROOT: RootCube = RootCube { min: Vec3::ONE, size: 1.0 };
+
+/// Traces one ray; the result follows [`super::scalar::trace_ray`]'s conventions
+/// except where the ray passes exactly between cells (see the module doc).
+#[inline]
+pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    if store.is_empty() {
+        return Hit::MISS;
+    }
+    let cube = store.root_cube();
+    // Parameter s = t / size: the direction keeps unit length in [1, 2]³.
+    let o = (origin - cube.min) * (1.0 / cube.size) + Vec3::ONE;
+    let Some((s0, _)) = clip_root(&UNIT_ROOT, o, dir) else {
+        return Hit::MISS;
+    };
+    let world = |s: f32| (s0 + s) * cube.size;
+    counters.visit(1);
+    if stop_depth == 0 || store.traversal(0).is_leaf() {
+        return Hit { node: 0, t: world(0.0) };
+    }
+    let entry = (o + dir * s0).to_array();
+    let d = dir.to_array();
+    let mut p = [0.0f32; 3];
+    let mut coef = [0.0f32; 3];
+    let mut octant = 0usize;
+    for k in 0..3 {
+        let dk = if d[k].abs() < EPS { EPS.copysign(d[k]) } else { d[k] };
+        // Rounding can put the entry point a hair outside the root.
+        let pk = entry[k].clamp(1.0, 2.0);
+        if dk > 0.0 {
+            octant |= 4 >> k;
+            p[k] = 3.0 - pk;
+        } else {
+            p[k] = pk;
+        }
+        coef[k] = -1.0 / dk.abs();
+    }
+    let flip = 7 ^ octant;
+    let t_at = |k: usize, plane: f32| (plane - p[k]) * coef[k];
+
+    let mut t_min = 0.0f32;
+    let mut t_max = t_at(0, 1.0).min(t_at(1, 1.0)).min(t_at(2, 1.0));
+    let mut stack = [(0u32, 0.0f32); S_MAX as usize + 1];
+    let mut parent = 0u32;
+    let mut scale = S_MAX - 1;
+    let mut scale_exp2 = 0.5f32;
+    let mut pos = [1.0f32; 3];
+    let mut idx = 0usize;
+    for k in 0..3 {
+        // Not yet across the centre plane at entry: still in the upper half.
+        if t_at(k, 1.5) > t_min {
+            idx |= 4 >> k;
+            pos[k] = 1.5;
+        }
+    }
+    for _ in 0..MAX_ITERATIONS {
+        let tc = [t_at(0, pos[0]), t_at(1, pos[1]), t_at(2, pos[2])];
+        let tc_max = tc[0].min(tc[1]).min(tc[2]);
+        let child = store.traversal(parent).children[idx ^ flip];
+        if child != NIL && t_min <= t_max {
+            let tv_max = t_max.min(tc_max);
+            if t_min <= tv_max {
+                if child == NOT_RESIDENT {
+                    return Hit { node: parent, t: world(t_min) };
+                }
+                counters.visit(1);
+                if S_MAX - scale >= stop_depth || store.traversal(child).is_leaf() {
+                    return Hit { node: child, t: world(t_min) };
+                }
+                // PUSH
+                stack[scale as usize] = (parent, t_max);
+                parent = child;
+                scale -= 1;
+                scale_exp2 *= 0.5;
+                idx = 0;
+                for k in 0..3 {
+                    if t_at(k, pos[k] + scale_exp2) > t_min {
+                        idx |= 4 >> k;
+                        pos[k] += scale_exp2;
+                    }
+                }
+                t_max = tv_max;
+                continue;
+            }
+        }
+        // ADVANCE: every axis whose exit plane comes first steps together.
+        let mut step = 0usize;
+        for k in 0..3 {
+            if tc[k] <= tc_max {
+                step |= 4 >> k;
+                pos[k] -= scale_exp2;
+            }
+        }
+        t_min = tc_max;
+        idx ^= step;
+        // Stepping down clears an index bit; a bit that got set wrapped into
+        // the next parent.
+        if idx & step != 0 {
+            // POP
+            let mut differing = 0u32;
+            for k in 0..3 {
+                if step & (4 >> k) != 0 {
+                    differing |= pos[k].to_bits() ^ (pos[k] + scale_exp2).to_bits();
+                }
+            }
+            scale = 31 - differing.leading_zeros();
+            if scale >= S_MAX {
+                return Hit::MISS;
+            }
+            scale_exp2 = f32::from_bits((scale + 127 - S_MAX) << 23);
+            (parent, t_max) = stack[scale as usize];
+            idx = 0;
+            for k in 0..3 {
+                let sh = pos[k].to_bits() >> scale;
+                pos[k] = f32::from_bits(sh << scale);
+                if sh & 1 != 0 {
+                    idx |= 4 >> k;
+                }
+            }
+        }
+    }
+    Hit::MISS
+}
+
+impl Traversal for Esvo {
+    const NAME: &'static str = "esvo";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        for (k, hit) in out.iter_mut().enumerate() {
+            if rays.valid & (1 << k) != 0 {
+                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, counters);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::Octree;
+    use crate::traverse::reference::Reference;
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::*;
+    use crate::traverse::trace_one;
+
+    /// Why ESVO and the thesis's traversal may return different nodes for a ray:
+    /// both answers are right and the geometry does not decide between them.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    enum Tie {
+        /// The ray enters both cells at the same distance: through a shared
+        /// face, edge or corner, or from an origin on a splitting plane. Scalar
+        /// puts a point on a plane in the cell above it; ESVO puts it in the
+        /// cell its mirrored ray runs into, and steps edges and corners in one
+        /// go, so it enters the diagonal cell where Scalar first visits a side
+        /// cell the ray only touches.
+        SameEntry,
+        /// The earlier of the two cells is only touched (the ray's path through
+        /// it has zero length, e.g. it grazes an edge or a corner): Scalar
+        /// returns such a cell, ESVO's simultaneous step skips it (or the other
+        /// way round), and the reference accepts both.
+        Graze,
+        /// The ray lies in a lattice plane (a ±0 direction component, origin on
+        /// the plane). Scalar sees the cells above the plane whatever the zero's
+        /// sign; ESVO's ±2⁻²³ tilts the ray to the zero's side, so with −0 it
+        /// sees the cells below. ESVO agrees with Scalar on the ray moved a
+        /// thousandth of a leaf to that side.
+        InPlane,
+    }
+
+    #[derive(Debug, Default)]
+    struct Comparison {
+        rays: usize,
+        same: usize,
+        ties: std::collections::BTreeMap<String, usize>,
+        bad: Vec<String>,
+        /// Largest distance difference on agreeing rays, relative to max(t, root size).
+        max_rel: f64,
+    }
+
+    fn leaf_aligned(root: &RootCube, levels: u32, o: Vec3, k: usize) -> bool {
+        let leaf = root.size as f64 / (1u64 << levels) as f64;
+        let c = (o[k] as f64 - root.min[k] as f64) / leaf;
+        c.fract() == 0.0
+    }
+
+    fn classify(
+        t: &Octree,
+        stop: u32,
+        reference: &Reference,
+        o: Vec3,
+        d: Vec3,
+        e: Hit,
+        s: Hit,
+    ) -> Option<Tie> {
+        let root = t.root;
+        let tol = tolerance(&root, o, d);
+        let v = reference.verdict(o.as_dvec3(), d.as_dvec3(), tol);
+        if v.accepts(e.node, e.t, tol) && v.accepts(s.node, s.t, tol) {
+            if (e.t as f64 - s.t as f64).abs() <= tol {
+                return Some(Tie::SameEntry);
+            }
+            if (e.t.min(s.t) as f64) < v.first_solid - tol {
+                return Some(Tie::Graze);
+            }
+        }
+        let mut nudged = o;
+        let mut in_plane = false;
+        let leaf = root.size / (1u64 << t.levels) as f32;
+        for k in 0..3 {
+            if d[k] == 0.0 && leaf_aligned(&root, t.levels, o, k) {
+                in_plane = true;
+                nudged[k] += (1e-3 * leaf).copysign(d[k]);
+            }
+        }
+        if in_plane && trace_one::<Scalar, _>(t, nudged, d, stop).node == e.node {
+            return Some(Tie::InPlane);
+        }
+        None
+    }
+
+    fn compare(t: &Octree, stop: u32, rays: &[(Vec3, Vec3)], out: &mut Comparison) {
+        let reference = Reference::new(t, stop);
+        for &(o, d) in rays {
+            out.rays += 1;
+            let e = trace_one::<Esvo, _>(t, o, d, stop);
+            let s = trace_one::<Scalar, _>(t, o, d, stop);
+            if e.node == s.node {
+                out.same += 1;
+                if s.is_hit() {
+                    let scale = (s.t as f64).max(t.root.size as f64);
+                    let diff = (e.t as f64 - s.t as f64).abs();
+                    // Crossings of nearly parallel planes are ill-conditioned in
+                    // f32 (testing::tolerance); elsewhere 1e-5 relative.
+                    if diff > 1e-5 * scale && diff > tolerance(&t.root, o, d) {
+                        out.bad.push(format!("{o} {d}: same node, t {} vs {}", e.t, s.t));
+                    }
+                    out.max_rel = out.max_rel.max(diff / scale);
+                }
+                continue;
+            }
+            match classify(t, stop, &reference, o, d, e, s) {
+                Some(tie) => *out.ties.entry(format!("{tie:?}")).or_default() += 1,
+                None => out.bad.push(format!("{o} {d}: esvo {e:?}, scalar {s:?}")),
+            }
+        }
+    }
+
+    fn assert_clean(c: &Comparison, what: &str) {
+        assert!(
+            c.bad.is_empty(),
+            "{what}: {} of {} rays disagree beyond ties, e.g. {:?}",
+            c.bad.len(),
+            c.rays,
+            &c.bad[..c.bad.len().min(4)]
+        );
+        eprintln!(
+            "{what}: {} rays, {} same node, ties {:?}, max relative distance difference {:.2e}",
+            c.rays, c.same, c.ties, c.max_rel
+        );
+    }
+
+    #[test]
+    fn random_rays_agree_with_the_reference() {
+        let mut rng = Rng(11);
+        for i in 0..40 {
+            let levels = 3 + (i % 6) as u32;
+            let root = RootCube {
+                min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()),
+                size: 0.5 + 3.0 * rng.f32(),
+            };
+            let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
+            let rays = random_rays(&mut rng, &root, 10_000);
+            let bad = check_against_reference::<Esvo, _>(&t, levels, &rays);
+            assert!(bad.is_empty(), "tree {i}: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+        }
+    }
+
+    #[test]
+    fn random_rays_hit_the_same_nodes_as_scalar() {
+        let mut rng = Rng(12);
+        let mut c = Comparison::default();
+        for i in 0..40 {
+            let levels = 2 + (i % 8) as u32;
+            let root = RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 1.0 + 3.0 * rng.f32() };
+            let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
+            let rays = random_rays(&mut rng, &root, 10_000);
+            compare(&t, levels, &rays, &mut c);
+        }
+        assert_clean(&c, "random rays");
+        assert!(c.same as f64 >= 0.9999 * c.rays as f64, "{c:?}");
+    }
+
+    #[test]
+    fn hard_rays_hit_the_same_nodes_as_scalar_but_for_ties() {
+        let mut rng = Rng(13);
+        let mut c = Comparison::default();
+        for (i, &levels) in [2u32, 3, 4, 5, 6, 8].iter().enumerate() {
+            let root = RootCube { min: Vec3::new(-1.0, 0.0, 2.0), size: 2.0 };
+            let t = random_tree(&mut rng, root, levels, 12, 1 + i as u32 % 2);
+            let rays = hard_rays(&mut rng, &root, levels, 20_000);
+            compare(&t, levels, &rays, &mut c);
+            // Stopping early.
+            compare(&t, levels / 2, &rays[..5000], &mut c);
+        }
+        assert_clean(&c, "hard rays");
+    }
+
+    #[test]
+    fn non_resident_children_stop_at_the_parent_as_in_scalar() {
+        let mut rng = Rng(14);
+        let root = RootCube { min: Vec3::ZERO, size: 2.0 };
+        let mut t = random_tree(&mut rng, root, 6, 30, 2);
+        // Unload every child of the depth-3 nodes with an even index.
+        for i in 0..t.traversal.len() {
+            if t.traversal[i].depth == 3 && i % 2 == 0 {
+                for c in t.traversal[i].children.iter_mut().filter(|c| **c != NIL) {
+                    *c = NOT_RESIDENT;
+                }
+            }
+        }
+        let rays = random_rays(&mut rng, &root, 20_000);
+        let mut stand_ins = 0;
+        for &(o, d) in &rays {
+            let (e, s) = (trace_one::<Esvo, _>(&t, o, d, 6), trace_one::<Scalar, _>(&t, o, d, 6));
+            assert_eq!(e.node, s.node, "{o} {d}");
+            assert!(!s.is_hit() || (e.t - s.t).abs() <= 1e-5 * s.t.max(1.0), "{o} {d}: {e:?} {s:?}");
+            stand_ins += (s.is_hit() && t.traversal[s.node as usize].depth == 3) as usize;
+        }
+        assert!(stand_ins > 100, "the test exercises non-resident children: {stand_ins}");
+    }
+
+    /// Root [0, 4]³, two levels: cells A = (1, 1, 1) and B = (2, 1, 1), edge 1.
+    fn pair() -> (Octree, u32, u32) {
+        let root = RootCube { min: Vec3::ZERO, size: 4.0 };
+        let t = tree_from_coords(root, 2, &[[1, 1, 1], [2, 1, 1]]);
+        let cell = |c| t.cells().iter().position(|&x| x == (2, c)).unwrap() as u32;
+        let (a, b) = (cell([1, 1, 1]), cell([2, 1, 1]));
+        (t, a, b)
+    }
+
+    #[test]
+    fn a_ray_in_a_splitting_plane_goes_to_the_side_of_its_zeros_sign() {
+        let (t, a, b) = pair();
+        let o = Vec3::new(2.0, -1.0, 1.5);
+        let hit = |d: Vec3| trace_one::<Esvo, _>(&t, o, d, 2);
+        // x = 2 is A's high face and B's low face.
+        assert_eq!(hit(Vec3::Y), Hit { node: b, t: 2.0 });
+        assert_eq!(hit(Vec3::new(-0.0, 1.0, 0.0)), Hit { node: a, t: 2.0 });
+        // Scalar sees B either way.
+        assert_eq!(trace_one::<Scalar, _>(&t, o, Vec3::new(-0.0, 1.0, 0.0), 2).node, b);
+    }
+
+    #[test]
+    fn axis_rays_origins_inside_and_misses() {
+        let (t, a, b) = pair();
+        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(5.0, 1.5, 1.5), Vec3::NEG_X, 2), Hit { node: b, t: 2.0 });
+        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.25, 1.75), Vec3::X, 2), Hit { node: a, t: 2.0 });
+        let mut rng = Rng(15);
+        for _ in 0..1000 {
+            let h = trace_one::<Esvo, _>(&t, Vec3::new(1.3, 1.7, 1.1), rng.dir(), 2);
+            assert_eq!(h, Hit { node: a, t: 0.0 });
+        }
+        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::NEG_X, 2), Hit::MISS);
+        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::ZERO, 2), Hit::MISS);
+        // Stop depth 0 and 1 return the root and A's parent.
+        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::X, 0), Hit { node: 0, t: 1.0 });
+        let h = trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::X, 1);
+        assert_eq!((t.traversal[h.node as usize].depth, h.t), (1, 1.0));
+        let empty = tree_from_coords(t.root, 3, &[]);
+        assert_eq!(trace_one::<Esvo, _>(&empty, Vec3::splat(-1.0), Vec3::ONE.normalize(), 3), Hit::MISS);
+    }
+
+    #[test]
+    fn deep_trees_agree_with_the_reference() {
+        let mut rng = Rng(16);
+        for &levels in &[12u32, 16, 21] {
+            let root = RootCube { min: Vec3::new(-3.0, -3.0, -3.0), size: 6.0 };
+            let block = 1u32 << levels.saturating_sub(17);
+            let t = random_tree(&mut rng, root, levels, 3, block.max(8));
+            let rays = random_rays(&mut rng, &root, 20_000);
+            let bad = check_against_reference::<Esvo, _>(&t, levels, &rays);
+            assert!(bad.is_empty(), "{levels} levels: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+        }
+    }
+
+    /// The whole bunny image at 9 levels: every pixel the same node as Scalar,
+    /// or a tie the reference accepts.
+    #[test]
+    fn bunny_frames_match_scalar_but_for_ties() {
+        use crate::render::{trace_frame, Camera, Frame};
+        let mesh = crate::mesh::Mesh::bundled();
+        let opts = crate::voxelize::Options { levels: 9, method: crate::voxelize::Method::Conservative, progress: false };
+        let t = crate::voxelize::voxelize(&mesh, &opts).unwrap();
+        let camera = Camera::framing(&t.root, 640, 480);
+        let (mut fe, mut fs) = (Frame::default(), Frame::default());
+        trace_frame::<Esvo, _>(&t, &camera, t.levels, &mut fe);
+        trace_frame::<Scalar, _>(&t, &camera, t.levels, &mut fs);
+        let reference = Reference::new(&t, t.levels);
+        let (mut same, mut ties, mut bad) = (0usize, Vec::new(), Vec::new());
+        for p in 0..fe.index.len() {
+            let e = Hit { node: fe.index[p], t: fe.depth[p] };
+            let s = Hit { node: fs.index[p], t: fs.depth[p] };
+            if e.node == s.node {
+                same += 1;
+                continue;
+            }
+            let d = camera.ray_dir(p as u32 % camera.width, p as u32 / camera.width);
+            match classify(&t, t.levels, &reference, camera.eye, d, e, s) {
+                Some(tie) => ties.push(tie),
+                None => bad.push((p, e, s)),
+            }
+        }
+        let frac = same as f64 / fe.index.len() as f64;
+        eprintln!("bunny 640x480 at 9 levels: {same} of {} pixels the same node ({:.4} %), ties {ties:?}", fe.index.len(), 100.0 * frac);
+        assert!(bad.is_empty(), "pixels disagreeing beyond ties: {bad:?}");
+        assert!(frac >= 0.999, "{frac}");
+        assert!(fs.hit_pixels() > 640 * 480 / 4);
+    }
+}
