@@ -10,10 +10,12 @@
 //! * [`octree`]: node formats, the hierarchy and the `.svo` file (thesis 3.1);
 //! * [`traverse`]: the ray traversals behind one interface (thesis 2.1, appendix A.1);
 //! * [`render`]: camera, the index/depth render targets and deferred shading (thesis 4.2);
+//! * [`generate`]: procedural models (the benchmark's hairball, thesis 5.3);
 //! * [`cli`]: the `svocast` command;
 //! * [`util`]: support code shared by the above.
 
 pub mod cli;
+pub mod generate;
 pub mod mesh;
 pub mod octree;
 pub mod render;

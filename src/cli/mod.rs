@@ -1,6 +1,8 @@
 //! The `svocast` command line: argument parsing and the subcommands, each a thin
 //! layer over the library.
 
+mod bench;
+mod generate;
 mod render;
 
 use crate::mesh::Mesh;
@@ -27,6 +29,10 @@ enum Command {
     Info(InfoArgs),
     /// Render an octree (or a mesh, voxelized in memory) to a PNG.
     Render(render::RenderArgs),
+    /// Generate a procedural model (the benchmark's hairball) as an OBJ file.
+    Generate(generate::GenerateArgs),
+    /// Print the thesis's Table 5.1: memory and frame rates of every traversal on two models.
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -80,6 +86,8 @@ pub fn main() -> ExitCode {
         Command::Voxelize(a) => voxelize_cmd(a),
         Command::Info(a) => info_cmd(a),
         Command::Render(a) => render::run(a),
+        Command::Generate(a) => generate::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

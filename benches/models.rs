@@ -1,0 +1,56 @@
+//! Frame tracing throughput of every traversal in `Algo::ALL` on the two models
+//! of the thesis's Table 5.1 kind: the bundled bunny and the generated hairball,
+//! both at 9 levels, at 512×384. Run `cargo bench -- --quick` for a short pass.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use svocast::generate::{hairball, HairballOptions};
+use svocast::mesh::Mesh;
+use svocast::octree::Octree;
+use svocast::render::{trace_frame, Camera, Frame};
+use svocast::traverse::{Algo, AlgoVisitor, Traversal};
+use svocast::voxelize::{voxelize, Method, Options};
+use std::time::Duration;
+
+const LEVELS: u32 = 9;
+const SIZE: (u32, u32) = (512, 384);
+
+fn models() -> Vec<(&'static str, Octree)> {
+    let opts = Options { levels: LEVELS, method: Method::Conservative, progress: false };
+    vec![
+        ("bunny", voxelize(&Mesh::bundled(), &opts).expect("the bundled model voxelizes")),
+        ("hairball", voxelize(&hairball(&HairballOptions::default()), &opts).expect("the hairball voxelizes")),
+    ]
+}
+
+/// One frame per call, so each traversal's loop is monomorphised.
+struct Bench<'a, 'c> {
+    c: &'a mut criterion::BenchmarkGroup<'c, criterion::measurement::WallTime>,
+    tree: &'a Octree,
+    camera: &'a Camera,
+}
+
+impl AlgoVisitor for Bench<'_, '_> {
+    type Output = ();
+    fn visit<T: Traversal>(self) {
+        let mut frame = Frame::default();
+        let (tree, camera) = (self.tree, self.camera);
+        self.c.bench_function(T::NAME, |b| b.iter(|| trace_frame::<T, Octree>(tree, camera, tree.levels, &mut frame)));
+    }
+}
+
+fn traversals(c: &mut Criterion) {
+    for (name, tree) in models() {
+        let camera = Camera::framing(&tree.root, SIZE.0, SIZE.1);
+        let mut group = c.benchmark_group(format!("{name}_{}x{}", SIZE.0, SIZE.1));
+        // Frames take tens of milliseconds: few samples keep a full run short.
+        group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+        group.throughput(Throughput::Elements((SIZE.0 * SIZE.1) as u64));
+        for &algo in Algo::ALL {
+            algo.dispatch(Bench { c: &mut group, tree: &tree, camera: &camera });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, traversals);
+criterion_main!(benches);

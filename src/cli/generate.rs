@@ -1,0 +1,48 @@
+//! `svocast generate`: procedural models written as OBJ files.
+
+use crate::generate::{hairball, write_obj, HairballOptions};
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct GenerateArgs {
+    #[command(subcommand)]
+    model: Model,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Model {
+    /// Thin coloured tubes tangled through a ball (the thesis's HAIRBALL benchmark model).
+    Hairball(HairballArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct HairballArgs {
+    /// Output OBJ with vertex colours (written to a temporary name, then renamed).
+    #[arg(short, long)]
+    output: PathBuf,
+    #[arg(long, default_value_t = HairballOptions::default().strands)]
+    strands: usize,
+    #[arg(long, default_value_t = HairballOptions::default().seed)]
+    seed: u64,
+}
+
+pub(crate) fn run(a: GenerateArgs) -> Result<()> {
+    match a.model {
+        Model::Hairball(h) => {
+            if h.strands == 0 {
+                bail!("--strands must be at least 1");
+            }
+            let mesh = hairball(&HairballOptions { strands: h.strands, seed: h.seed, ..Default::default() });
+            write_obj(&mesh, &h.output).with_context(|| format!("{}", h.output.display()))?;
+            eprintln!(
+                "wrote {}: {} strands, {} vertices, {} triangles",
+                h.output.display(),
+                h.strands,
+                mesh.positions.len(),
+                mesh.triangles.len()
+            );
+            Ok(())
+        }
+    }
+}
