@@ -3,13 +3,13 @@
 //! both at 9 levels, at 512×384. Run `cargo bench -- --quick` for a short pass.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use std::time::Duration;
 use svocast::generate::{hairball, HairballOptions};
 use svocast::mesh::Mesh;
 use svocast::octree::Octree;
 use svocast::render::{trace_frame, Camera, Frame};
 use svocast::traverse::{Algo, AlgoVisitor, Traversal};
 use svocast::voxelize::{voxelize, Method, Options};
-use std::time::Duration;
 
 const LEVELS: u32 = 9;
 const SIZE: (u32, u32) = (512, 384);
@@ -18,7 +18,10 @@ fn models() -> Vec<(&'static str, Octree)> {
     let opts = Options { levels: LEVELS, method: Method::Conservative, progress: false };
     vec![
         ("bunny", voxelize(&Mesh::bundled(), &opts).expect("the bundled model voxelizes")),
-        ("hairball", voxelize(&hairball(&HairballOptions::default()), &opts).expect("the hairball voxelizes")),
+        (
+            "hairball",
+            voxelize(&hairball(&HairballOptions::default()), &opts).expect("the hairball voxelizes"),
+        ),
     ]
 }
 
@@ -34,7 +37,9 @@ impl AlgoVisitor for Bench<'_, '_> {
     fn visit<T: Traversal>(self) {
         let mut frame = Frame::default();
         let (tree, camera) = (self.tree, self.camera);
-        self.c.bench_function(T::NAME, |b| b.iter(|| trace_frame::<T, Octree>(tree, camera, tree.levels, &mut frame)));
+        self.c.bench_function(T::NAME, |b| {
+            b.iter(|| trace_frame::<T, Octree>(tree, camera, tree.levels, &mut frame))
+        });
     }
 }
 

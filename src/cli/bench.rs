@@ -88,7 +88,10 @@ fn cpu_name() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split_once(':')).map(|(_, v)| v.trim().to_string())
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
         })
         .unwrap_or_else(|| "unknown CPU".into())
 }
@@ -156,7 +159,12 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
             for &(w, h) in &a.resolutions {
                 let camera = Camera::framing(&m.tree.root, w, h);
                 let ms = pool.install(|| {
-                    algo.dispatch(TimeFrames { tree: &m.tree, camera: &camera, frames: a.frames, frame: &mut frame })
+                    algo.dispatch(TimeFrames {
+                        tree: &m.tree,
+                        camera: &camera,
+                        frames: a.frames,
+                        frame: &mut frame,
+                    })
                 });
                 let median = stats::median(&ms);
                 let rays = (w as f64) * (h as f64);
@@ -217,7 +225,9 @@ fn format_table(
                     records
                         .iter()
                         .find(|r| r.model == m.name && r.algo == algo.name() && (r.width, r.height) == (w, h))
-                        .map_or_else(String::new, |r| format!("{:.1} FPS ({:.1} Mrays/s)", r.fps, r.mrays_per_s))
+                        .map_or_else(String::new, |r| {
+                            format!("{:.1} FPS ({:.1} Mrays/s)", r.fps, r.mrays_per_s)
+                        })
                 })
                 .collect();
             rows.push((format!("frames/sec, {}, {w}x{h}", algo.name()), cells));
@@ -226,7 +236,9 @@ fn format_table(
     let head: Vec<String> = models.iter().map(|m| m.name.to_uppercase()).collect();
     let w0 = rows.iter().map(|r| r.0.chars().count()).max().unwrap_or(0).max("OCTREE MODEL".len());
     let wc: Vec<usize> = (0..models.len())
-        .map(|i| rows.iter().map(|r| r.1[i].chars().count()).chain([head[i].chars().count()]).max().unwrap_or(0))
+        .map(|i| {
+            rows.iter().map(|r| r.1[i].chars().count()).chain([head[i].chars().count()]).max().unwrap_or(0)
+        })
         .collect();
     let levels: Vec<String> = models.iter().map(|m| m.tree.levels.to_string()).collect();
     let mut out = format!(
@@ -252,7 +264,8 @@ fn format_table(
 /// usual locations of DejaVu and Liberation. Reading a font file keeps plotters
 /// on pure-Rust text rendering (ab_glyph) rather than fontconfig and freetype.
 fn find_font() -> Result<&'static [u8]> {
-    let mut candidates: Vec<PathBuf> = std::env::var_os("SVOCAST_FONT").map(PathBuf::from).into_iter().collect();
+    let mut candidates: Vec<PathBuf> =
+        std::env::var_os("SVOCAST_FONT").map(PathBuf::from).into_iter().collect();
     candidates.extend(
         [
             "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
@@ -333,7 +346,9 @@ fn draw_chart(path: &Path, records: &[Record], threads: usize, cpu: &str) -> Res
                 .iter()
                 .filter(|rec| rec.algo == *algo)
                 .filter_map(|rec| {
-                    let gi = groups.iter().position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
+                    let gi = groups
+                        .iter()
+                        .position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
                     let x0 = gi as f64 + 0.1 + ai as f64 * bw;
                     Some(Rectangle::new([(x0, 0.0), (x0 + bw * 0.95, rec.mrays_per_s)], color.filled()))
                 })
@@ -347,9 +362,12 @@ fn draw_chart(path: &Path, records: &[Record], threads: usize, cpu: &str) -> Res
                 .iter()
                 .filter(|rec| rec.algo == *algo)
                 .filter_map(|rec| {
-                    let gi = groups.iter().position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
+                    let gi = groups
+                        .iter()
+                        .position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
                     let x = gi as f64 + 0.1 + (ai as f64 + 0.5) * bw;
-                    let style = ("sans-serif", 13).into_text_style(&root).pos(Pos::new(HPos::Center, VPos::Bottom));
+                    let style =
+                        ("sans-serif", 13).into_text_style(&root).pos(Pos::new(HPos::Center, VPos::Bottom));
                     Some(Text::new(format!("{:.1}", rec.mrays_per_s), (x, rec.mrays_per_s), style))
                 })
                 .collect();

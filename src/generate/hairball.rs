@@ -82,7 +82,8 @@ impl Curve {
                 // Lower frequencies carry more amplitude: long smooth arcs with
                 // some wiggle, like hair.
                 let f = (j + 1) as f32;
-                *t = (rng.range(0.6, 1.6) / f, rng.range(1.0, 3.5) * f, rng.range(0.0, std::f32::consts::TAU));
+                *t =
+                    (rng.range(0.6, 1.6) / f, rng.range(1.0, 3.5) * f, rng.range(0.0, std::f32::consts::TAU));
             }
         }
         let offset = Vec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), rng.range(-0.5, 0.5));
@@ -90,7 +91,8 @@ impl Curve {
     }
 
     fn raw(&self, u: f32) -> Vec3 {
-        let a = |axis: usize| self.terms[axis].iter().map(|&(amp, f, ph)| amp * (f * u + ph).sin()).sum::<f32>();
+        let a =
+            |axis: usize| self.terms[axis].iter().map(|&(amp, f, ph)| amp * (f * u + ph).sin()).sum::<f32>();
         self.offset + Vec3::new(a(0), a(1), a(2))
     }
 
@@ -219,9 +221,13 @@ mod tests {
         let back = Mesh::load(&p).unwrap();
         // The loader may renumber vertices: compare triangle corners.
         assert_eq!(back.triangles.len(), m.triangles.len());
-        let corners = |m: &Mesh, t: usize| m.triangles[t].map(|i| (m.positions[i as usize], m.colors[i as usize]));
+        let corners =
+            |m: &Mesh, t: usize| m.triangles[t].map(|i| (m.positions[i as usize], m.colors[i as usize]));
         let same = (0..m.triangles.len()).all(|t| {
-            corners(&back, t).iter().zip(corners(&m, t)).all(|(a, b)| (a.0 - b.0).length() < 1e-5 && a.1 == b.1)
+            corners(&back, t)
+                .iter()
+                .zip(corners(&m, t))
+                .all(|(a, b)| (a.0 - b.0).length() < 1e-5 && a.1 == b.1)
         });
         assert!(same, "the OBJ keeps every corner's position and colour");
     }

@@ -55,6 +55,8 @@ const UNIT_ROOT: RootCube = RootCube { min: Vec3::ONE, size: 1.0 };
 
 /// Traces one ray; the result follows [`super::scalar::trace_ray`]'s conventions
 /// except where the ray passes exactly between cells (see the module doc).
+// Per-axis loops index several arrays (p, coef, pos, tc) by the same axis.
+#[allow(clippy::needless_range_loop)]
 #[inline]
 pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     store: &S,
@@ -347,7 +349,10 @@ mod tests {
         let mut c = Comparison::default();
         for i in 0..40 {
             let levels = 2 + (i % 8) as u32;
-            let root = RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 1.0 + 3.0 * rng.f32() };
+            let root = RootCube {
+                min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()),
+                size: 1.0 + 3.0 * rng.f32(),
+            };
             let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
             let rays = random_rays(&mut rng, &root, 10_000);
             compare(&t, levels, &rays, &mut c);
@@ -419,8 +424,14 @@ mod tests {
     #[test]
     fn axis_rays_origins_inside_and_misses() {
         let (t, a, b) = pair();
-        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(5.0, 1.5, 1.5), Vec3::NEG_X, 2), Hit { node: b, t: 2.0 });
-        assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.25, 1.75), Vec3::X, 2), Hit { node: a, t: 2.0 });
+        assert_eq!(
+            trace_one::<Esvo, _>(&t, Vec3::new(5.0, 1.5, 1.5), Vec3::NEG_X, 2),
+            Hit { node: b, t: 2.0 }
+        );
+        assert_eq!(
+            trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.25, 1.75), Vec3::X, 2),
+            Hit { node: a, t: 2.0 }
+        );
         let mut rng = Rng(15);
         for _ in 0..1000 {
             let h = trace_one::<Esvo, _>(&t, Vec3::new(1.3, 1.7, 1.1), rng.dir(), 2);
@@ -445,7 +456,12 @@ mod tests {
             let t = random_tree(&mut rng, root, levels, 3, block.max(8));
             let rays = random_rays(&mut rng, &root, 20_000);
             let bad = check_against_reference::<Esvo, _>(&t, levels, &rays);
-            assert!(bad.is_empty(), "{levels} levels: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+            assert!(
+                bad.is_empty(),
+                "{levels} levels: {} disagree, e.g. {:?}",
+                bad.len(),
+                &bad[..bad.len().min(3)]
+            );
         }
     }
 
@@ -455,7 +471,11 @@ mod tests {
     fn bunny_frames_match_scalar_but_for_ties() {
         use crate::render::{trace_frame, Camera, Frame};
         let mesh = crate::mesh::Mesh::bundled();
-        let opts = crate::voxelize::Options { levels: 9, method: crate::voxelize::Method::Conservative, progress: false };
+        let opts = crate::voxelize::Options {
+            levels: 9,
+            method: crate::voxelize::Method::Conservative,
+            progress: false,
+        };
         let t = crate::voxelize::voxelize(&mesh, &opts).unwrap();
         let camera = Camera::framing(&t.root, 640, 480);
         let (mut fe, mut fs) = (Frame::default(), Frame::default());
@@ -477,7 +497,11 @@ mod tests {
             }
         }
         let frac = same as f64 / fe.index.len() as f64;
-        eprintln!("bunny 640x480 at 9 levels: {same} of {} pixels the same node ({:.4} %), ties {ties:?}", fe.index.len(), 100.0 * frac);
+        eprintln!(
+            "bunny 640x480 at 9 levels: {same} of {} pixels the same node ({:.4} %), ties {ties:?}",
+            fe.index.len(),
+            100.0 * frac
+        );
         assert!(bad.is_empty(), "pixels disagreeing beyond ties: {bad:?}");
         assert!(frac >= 0.999, "{frac}");
         assert!(fs.hit_pixels() > 640 * 480 / 4);
