@@ -143,6 +143,11 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     let cpu = cpu_name();
 
     let (first, first_name) = load_input(a.model.as_ref(), a.levels, MethodArg::Conservative, true)?;
+    // The table's column heads name the model, not where it lives.
+    let first_name = match &a.model {
+        Some(p) => p.file_name().map_or(first_name, |f| f.to_string_lossy().into_owned()),
+        None => first_name,
+    };
     let mesh = hairball(&HairballOptions { strands: a.strands, ..Default::default() });
     let (ball, _) = pool.install(|| voxelize_mesh(&mesh, a.levels, MethodArg::Conservative.into(), true))?;
     drop(mesh);
