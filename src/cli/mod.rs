@@ -1,6 +1,8 @@
 //! The `svocast` command line: argument parsing and the subcommands, each a thin
 //! layer over the library.
 
+mod bench;
+mod generate;
 mod render;
 mod stream;
 mod view;
@@ -31,6 +33,10 @@ enum Command {
     Render(render::RenderArgs),
     /// Open a window and fly around an octree (or a mesh, voxelized in memory).
     View(view::ViewArgs),
+    /// Generate a procedural model (the benchmark's hairball) as an OBJ file.
+    Generate(generate::GenerateArgs),
+    /// Print the thesis's Table 5.1: memory and frame rates of every traversal on two models.
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -92,6 +98,8 @@ pub fn main() -> ExitCode {
         Command::Info(a) => info_cmd(a),
         Command::Render(a) => render::run(a),
         Command::View(a) => view::run(a),
+        Command::Generate(a) => generate::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
