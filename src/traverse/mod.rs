@@ -1,14 +1,17 @@
 //! Ray traversals of the octree, behind one interface ([`Traversal`]).
 //!
 //! * [`scalar`]: the thesis's single-ray traversal (section 2.1, appendix A.1.1–A.1.2);
+//! * [`packet`]: the thesis's 8-ray packet traversal (section 2.2, appendix A.1.3–A.1.5);
 //! * [`reference`]: an independent f64 brute-force caster the fast ones are checked against.
 //!
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
 //! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,
 //! or the deepest resident node) and the distance at which the ray enters it.
 
+pub mod packet;
 pub mod reference;
 pub mod scalar;
+mod simd;
 #[doc(hidden)]
 pub mod testing;
 
@@ -100,13 +103,15 @@ pub trait Traversal: Sync {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Algo {
     Scalar,
+    Packet,
 }
 
 impl Algo {
-    pub const ALL: &'static [Algo] = &[Algo::Scalar];
+    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Packet];
     pub fn name(self) -> &'static str {
         match self {
             Algo::Scalar => scalar::Scalar::NAME,
+            Algo::Packet => packet::Packet::NAME,
         }
     }
     pub fn from_name(name: &str) -> Option<Algo> {
@@ -122,6 +127,7 @@ impl Algo {
     pub fn dispatch<V: AlgoVisitor>(self, v: V) -> V::Output {
         match self {
             Algo::Scalar => v.visit::<scalar::Scalar>(),
+            Algo::Packet => v.visit::<packet::Packet>(),
         }
     }
 }

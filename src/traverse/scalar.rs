@@ -216,10 +216,24 @@ impl Traversal for Scalar {
         let mut out = [Hit::MISS; 8];
         for (k, hit) in out.iter_mut().enumerate() {
             if rays.valid & (1 << k) != 0 {
-                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, counters);
+                let mut lane = LaneOf { inner: &mut *counters, lane: 1 << k };
+                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, &mut lane);
             }
         }
         out
+    }
+}
+
+/// Credits a single ray's visits to its lane of the packet, so per-pixel costs
+/// and per-lane counts land on the right pixel.
+struct LaneOf<'a, C: Counters> {
+    inner: &'a mut C,
+    lane: u8,
+}
+impl<C: Counters> Counters for LaneOf<'_, C> {
+    #[inline(always)]
+    fn visit(&mut self, _lanes: u8) {
+        self.inner.visit(self.lane);
     }
 }
 

@@ -1,0 +1,461 @@
+//! The thesis's N-ray packet traversal (section 2.2, appendix A.1.3–A.1.5) for
+//! N = 8 on `wide` vectors: eight rays sharing an origin walk the octree together.
+//!
+//! Every stack entry carries the node, its depth, the eight rays' segment
+//! parameters t_in and t_out as vectors, and the bitfield R of the rays the entry
+//! is valid for; the packet keeps the bitfield S of rays still looking for a hit.
+//! On a pop R ← R ∧ S; if the node is at the stop depth (or a leaf, or a stand-in
+//! for a non-resident child) the rays of R record it and leave S
+//! (VEC-UPDATE-RESULT, S ← S ⊕ R). Otherwise the sign masks P1…P6 of p_in and
+//! p_out are bitfields, the plane parameters are written under the masks
+//! Ix = P1 ⊕ P4, Iy = P2 ⊕ P5, Iz = P3 ⊕ P6 over FLT_MAX, and COMPARE-RAYS fills the
+//! integer vectors P_first and P_last. The rays of R are then regrouped by
+//! bit-scanning: the lowest ray i of R and every ray agreeing with it on P1…P6,
+//! P_first and P_last form a group Q that takes the same children in the same
+//! order, so PUSH-CHILD-NODES pushes one set of entries for Q with the per-ray t
+//! vectors; R ← R ⊕ Q, until R is empty.
+//!
+//! Each ray's arithmetic is the scalar traversal's ([`super::scalar`]) operation for
+//! operation, its segment set up by the same [`Segment::new`], and a ray's own
+//! entries sit on the shared stack in the order the scalar stack would hold them,
+//! so every ray visits the scalar's nodes in the scalar's order and returns
+//! bit-identical hits (checked by the equivalence tests).
+
+use super::scalar::{Segment, STACK_SIZE, STAND_IN};
+use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, vmax, vmin};
+use super::{Counters, Hit, RayPacket, Traversal};
+use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use std::mem::MaybeUninit;
+
+/// The literal N-ray traversal.
+pub struct Packet;
+
+/// A packet stack entry (thesis: node, depth, t_in[n], t_out[n], R).
+#[derive(Clone, Copy)]
+pub(crate) struct Entry {
+    pub tin: f32x8,
+    pub tout: f32x8,
+    pub node: u32,
+    pub depth: u32,
+    pub r: u8,
+}
+
+/// Every entry holds at least one ray and a ray is in at most as many entries as
+/// its own scalar stack holds, so eight scalar stacks bound the packet's.
+pub(crate) const PACKET_STACK: usize = 8 * STACK_SIZE;
+
+/// A fixed-capacity stack left uninitialised: zeroing ~50 KB per packet would
+/// cost more than shallow packets take to trace.
+pub(crate) struct Stack<T: Copy, const N: usize> {
+    items: [MaybeUninit<T>; N],
+    len: usize,
+}
+
+impl<T: Copy, const N: usize> Stack<T, N> {
+    #[inline(always)]
+    pub fn new() -> Self {
+        Stack { items: [const { MaybeUninit::uninit() }; N], len: 0 }
+    }
+    #[inline(always)]
+    pub fn push(&mut self, v: T) {
+        // Indexing panics rather than overflow if the bound above were wrong.
+        self.items[self.len] = MaybeUninit::new(v);
+        self.len += 1;
+    }
+    #[inline(always)]
+    pub fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: slots below `len` were written by `push`.
+        Some(unsafe { self.items[self.len].assume_init() })
+    }
+}
+
+/// The eight rays' segments as vectors (lanes without a segment hold zeros and
+/// are never in a valid mask), with the scalar segments kept for world distances.
+pub(crate) struct Segments {
+    pub a: [f32x8; 3],
+    pub d: [f32x8; 3],
+    pub inv: [f32x8; 3],
+    pub t0: [f32; 8],
+    pub len: [f32; 8],
+    /// Lanes whose ray meets the root cube.
+    pub hit_root: u8,
+}
+
+impl Segments {
+    /// VEC-RAY-AABB-INTERSECT and the transform to voxel space. Set up lane by
+    /// lane with the scalar [`Segment::new`], which is what makes the results
+    /// bit-identical; it runs once per packet and is a small share of the time.
+    #[inline(always)]
+    pub fn new<S: NodeStore + ?Sized>(store: &S, rays: &RayPacket) -> Segments {
+        let cube = store.root_cube();
+        let mut a = [[0.0f32; 8]; 3];
+        let mut d = [[0.0f32; 8]; 3];
+        let mut inv = [[0.0f32; 8]; 3];
+        let mut t0 = [0.0f32; 8];
+        let mut len = [0.0f32; 8];
+        let mut hit_root = 0u8;
+        for k in 0..8 {
+            if rays.valid & (1 << k) == 0 {
+                continue;
+            }
+            if let Some(seg) = Segment::new(&cube, rays.origin, rays.dirs[k]) {
+                hit_root |= 1 << k;
+                for axis in 0..3 {
+                    a[axis][k] = seg.a[axis];
+                    d[axis][k] = seg.d[axis];
+                    inv[axis][k] = seg.inv[axis];
+                }
+                t0[k] = seg.t0;
+                len[k] = seg.len;
+            }
+        }
+        Segments { a: a.map(f32x8::new), d: d.map(f32x8::new), inv: inv.map(f32x8::new), t0, len, hit_root }
+    }
+
+    /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
+    /// t_in, as [`Segment::world_t`] computes it.
+    #[inline(always)]
+    pub fn record(&self, out: &mut [Hit; 8], node: u32, tin: f32x8, mut r: u8) {
+        let t = lanes(tin);
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            out[k] = Hit { node, t: self.t0[k] + t[k] * self.len[k] };
+        }
+    }
+}
+
+impl Traversal for Packet {
+    const NAME: &'static str = "packet";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        if store.is_empty() {
+            return out;
+        }
+        let seg = Segments::new(store, rays);
+        let mut s = seg.hit_root;
+        if s == 0 {
+            return out;
+        }
+        let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
+        stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+        let [ax, ay, az] = seg.a;
+        let [dx, dy, dz] = seg.d;
+        let [ix, iy, iz] = seg.inv;
+        let fmax = f32x8::splat(f32::MAX);
+        while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
+            let mut r = r & s;
+            if r == 0 {
+                continue;
+            }
+            counters.visit(r);
+            let tn = store.traversal(node);
+            if depth >= stop_depth || tn.is_leaf() {
+                seg.record(&mut out, node, tin, r);
+                s ^= r;
+                if s == 0 {
+                    break;
+                }
+                continue;
+            }
+            let [px, py, pz] = tn.planes.map(f32x8::splat);
+            let (pin_x, pin_y, pin_z) = (ax + tin * dx, ay + tin * dy, az + tin * dz);
+            let (pout_x, pout_y, pout_z) = (ax + tout * dx, ay + tout * dy, az + tout * dz);
+            // VEC-SIGN-MASK: bit set = below the plane.
+            let (lin_x, lin_y, lin_z) = (pin_x.simd_lt(px), pin_y.simd_lt(py), pin_z.simd_lt(pz));
+            let (lout_x, lout_y, lout_z) = (pout_x.simd_lt(px), pout_y.simd_lt(py), pout_z.simd_lt(pz));
+            let p = [bits(lin_x), bits(lin_y), bits(lin_z), bits(lout_x), bits(lout_y), bits(lout_z)];
+            // VEC-LINE-PLANE-INTERSECT under the write masks I = P_in ⊕ P_out.
+            let cross = |m: f32x8, plane: f32x8, a: f32x8, inv: f32x8| {
+                m.select(vmin(vmax((plane - a) * inv, tin), tout), fmax)
+            };
+            let tx = cross(lin_x ^ lout_x, px, ax, ix);
+            let ty = cross(lin_y ^ lout_y, py, ay, iy);
+            let tz = cross(lin_z ^ lout_z, pz, az, iz);
+            // COMPARE-RAYS; later writes win, the scalar's tie rule.
+            let tmin = vmin(vmin(tx, ty), tz);
+            let tmax = vmax(vmax(tx, ty), tz);
+            let tmid = vmax(vmin(tx, ty), vmin(vmax(tx, ty), tz));
+            let mut pfirst = i32x8::splat(4);
+            pfirst = as_i(tmin.simd_eq(ty)).select(i32x8::splat(2), pfirst);
+            pfirst = as_i(tmin.simd_eq(tz)).select(i32x8::splat(1), pfirst);
+            let mut plast = i32x8::splat(1);
+            plast = as_i(tmax.simd_eq(ty)).select(i32x8::splat(2), plast);
+            plast = as_i(tmax.simd_eq(tx)).select(i32x8::splat(4), plast);
+            let ts = [tin, tmin, tmid, tmax, tout];
+            let mut first = true;
+            while r != 0 {
+                let i = r.trailing_zeros();
+                let mut q = r;
+                for &pk in &p {
+                    q &= if pk >> i & 1 != 0 { pk } else { !pk };
+                }
+                let (pf, pl) = (lane_i(pfirst, i), lane_i(plast, i));
+                q &= bits_i(pfirst.simd_eq(i32x8::splat(pf))) & bits_i(plast.simd_eq(i32x8::splat(pl)));
+                r ^= q;
+                if !first {
+                    counters.split();
+                }
+                first = false;
+                let bit = |m: u8, shift: u32| (((m >> i) & 1) as usize) << shift;
+                let ma = bit(p[0], 2) | bit(p[1], 1) | bit(p[2], 0);
+                let mb = bit(p[3], 2) | bit(p[4], 1) | bit(p[5], 0);
+                push_children(&mut stack, tn, node, depth, ma, mb, pf as usize, pl as usize, &ts, q);
+            }
+        }
+        out
+    }
+}
+
+/// PUSH-CHILD-NODES for the group `q`, which shares the entry and exit children
+/// `ma`, `mb` and the sort bits; back to front, as the scalar pushes.
+/// `ts` = [t_in, t_min, t_mid, t_max, t_out].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn push_children(
+    stack: &mut Stack<Entry, PACKET_STACK>,
+    tn: &crate::octree::TraversalNode,
+    node: u32,
+    depth: u32,
+    ma: usize,
+    mb: usize,
+    pfirst: usize,
+    plast: usize,
+    ts: &[f32x8; 5],
+    q: u8,
+) {
+    let mut push = |slot: usize, tin: f32x8, tout: f32x8| {
+        let child = tn.children[slot];
+        if child == NIL {
+            return;
+        }
+        stack.push(if child == NOT_RESIDENT {
+            Entry { tin, tout, node, depth: STAND_IN, r: q }
+        } else {
+            Entry { tin, tout, node: child, depth: depth + 1, r: q }
+        });
+    };
+    let [tin, tmin, tmid, tmax, tout] = *ts;
+    match (ma ^ mb).count_ones() {
+        3 => {
+            push(mb, tmax, tout);
+            push(mb ^ plast, tmid, tmax);
+            push(ma ^ pfirst, tmin, tmid);
+            push(ma, tin, tmin);
+        }
+        2 => {
+            push(mb, tmid, tout);
+            push(ma ^ pfirst, tmin, tmid);
+            push(ma, tin, tmin);
+        }
+        1 => {
+            push(mb, tmin, tout);
+            push(ma, tin, tmin);
+        }
+        _ => push(ma, tin, tout),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::{Octree, RootCube};
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::*;
+    use crate::traverse::LaneCounters;
+    use glam::Vec3;
+    use proptest::prelude::{any, proptest, ProptestConfig};
+
+    /// `T` and the scalar traversal agree lane for lane, bit for bit, and every
+    /// lane visits as many nodes as its scalar ray (its own pops, nothing skipped).
+    pub(crate) fn assert_same<T: Traversal>(t: &Octree, rays: &RayPacket, stop: u32) {
+        let mut cs = LaneCounters::default();
+        let mut cp = LaneCounters::default();
+        let want = Scalar::trace(t, rays, stop, &mut cs);
+        let got = T::trace(t, rays, stop, &mut cp);
+        for k in 0..8 {
+            assert!(
+                want[k].node == got[k].node && want[k].t.to_bits() == got[k].t.to_bits(),
+                "{}: lane {k} of {rays:?} at stop {stop}: scalar {:?}, {} {:?}",
+                T::NAME,
+                want[k],
+                T::NAME,
+                got[k]
+            );
+        }
+        // Each lane pops exactly the scalar's nodes.
+        assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
+    }
+
+    /// A random tree made harder: some inner nodes turned into shallow leaves and
+    /// some children marked non-resident, as a partly loaded page store shows them.
+    pub(crate) fn mangled_tree(rng: &mut Rng, root: RootCube, levels: u32) -> Octree {
+        let blocks = 4 + rng.below(12) as usize;
+        let block = 1 + rng.below(3) as u32;
+        let mut t = random_tree(rng, root, levels, blocks, block);
+        let n = t.traversal.len();
+        for _ in 0..rng.below(4) {
+            let i = rng.below(n as u64) as usize;
+            if t.traversal[i].depth > 0 {
+                t.traversal[i].child_mask = 0;
+            }
+        }
+        for _ in 0..rng.below(4) {
+            let i = rng.below(n as u64) as usize;
+            let node = &mut t.traversal[i];
+            if let Some(slot) = (0..8).find(|&s| node.children[s] != NIL) {
+                node.children[slot] = NOT_RESIDENT;
+            }
+        }
+        t
+    }
+
+    /// A packet from one origin mixing the hard cases in its lanes: rays missing
+    /// the root, axis-parallel rays with ±0 components, rays in a splitting plane
+    /// through the origin, diagonals through lattice points, random rays.
+    pub(crate) fn hard_packet(rng: &mut Rng, root: &RootCube, levels: u32) -> RayPacket {
+        let n = (1u32 << levels) as f32;
+        let lattice = |rng: &mut Rng| [0; 3].map(|_| rng.below(n as u64 + 1) as f32);
+        // Origin: outside, inside a voxel, on a lattice point (in three splitting
+        // planes), at the centre, on the root's surface.
+        let (origin, plane) = match rng.below(6) {
+            0 => (root.center() + rng.dir() * root.size * (1.0 + 2.0 * rng.f32()), None),
+            1 => (grid_point(root, levels, [0; 3].map(|_| rng.below(n as u64) as f32 + 0.5)), None),
+            2 => (grid_point(root, levels, lattice(rng)), Some(rng.below(3) as usize)),
+            3 => (root.center(), Some(rng.below(3) as usize)),
+            4 => {
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                let a = rng.below(3) as usize;
+                c[a] = if rng.below(2) == 0 { 0.0 } else { n };
+                (grid_point(root, levels, c), Some(a))
+            }
+            _ => {
+                let a = rng.below(3) as usize;
+                let mut c = [0; 3].map(|_| rng.f32() * n);
+                c[a] = rng.below(n as u64 + 1) as f32;
+                (grid_point(root, levels, c), Some(a))
+            }
+        };
+        let zero = |rng: &mut Rng| if rng.below(2) == 0 { 0.0f32 } else { -0.0 };
+        let base = (root.center() - origin).normalize_or(Vec3::X);
+        let mut dirs = [Vec3::X; 8];
+        for d in dirs.iter_mut() {
+            *d = match rng.below(7) {
+                0 => -base, // away: misses from outside
+                1 => {
+                    let mut v = [zero(rng), zero(rng), zero(rng)];
+                    v[rng.below(3) as usize] = if rng.below(2) == 0 { 1.0 } else { -1.0 };
+                    Vec3::from(v)
+                }
+                2 => match plane {
+                    Some(a) => {
+                        let mut v = rng.dir().to_array();
+                        v[a] = zero(rng);
+                        Vec3::from(v).normalize()
+                    }
+                    None => rng.dir(),
+                },
+                3 => Vec3::new(
+                    [1.0, -1.0][rng.below(2) as usize],
+                    [1.0, -1.0][rng.below(2) as usize],
+                    [1.0, -1.0, 0.0][rng.below(3) as usize],
+                )
+                .normalize(),
+                4 => (base + (rng.dir() * 0.05)).normalize(),
+                5 => {
+                    let target = grid_point(root, levels, lattice(rng));
+                    (target - origin).normalize_or(Vec3::Y)
+                }
+                _ => rng.dir(),
+            };
+        }
+        let valid = match rng.below(4) {
+            0 => 0xFF,
+            _ => rng.below(256) as u8,
+        };
+        RayPacket { origin, dirs, valid }
+    }
+
+    fn random_root(rng: &mut Rng) -> RootCube {
+        RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 0.5 + 3.0 * rng.f32() }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn packet_matches_scalar_on_hard_packets(seed in any::<u64>(), levels in 1u32..8) {
+            let mut rng = Rng(seed);
+            let root = random_root(&mut rng);
+            let t = mangled_tree(&mut rng, root, levels);
+            for _ in 0..64 {
+                let rays = hard_packet(&mut rng, &root, levels);
+                let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                assert_same::<Packet>(&t, &rays, stop);
+            }
+        }
+
+        #[test]
+        fn packet_matches_scalar_on_random_packets(seed in any::<u64>(), levels in 2u32..9) {
+            let mut rng = Rng(seed);
+            let root = random_root(&mut rng);
+            let (blocks, block) = (6 + rng.below(10) as usize, 1 + rng.below(3) as u32);
+            let t = random_tree(&mut rng, root, levels, blocks, block);
+            for _ in 0..64 {
+                let origin = root.center() + rng.dir() * root.size * (0.2 + 3.0 * rng.f32());
+                let target = root.min + Vec3::new(rng.f32(), rng.f32(), rng.f32()) * root.size;
+                let base = (target - origin).normalize_or(Vec3::Z);
+                let spread = [0.001f32, 0.02, 0.3, 2.0][rng.below(4) as usize];
+                let dirs = [0; 8].map(|_| (base + rng.dir() * spread).normalize_or(Vec3::Z));
+                let rays = RayPacket { origin, dirs, valid: rng.below(256) as u8 | 1 };
+                assert_same::<Packet>(&t, &rays, levels);
+            }
+        }
+    }
+
+    #[test]
+    fn deep_trees_match_scalar() {
+        let mut rng = Rng(11);
+        for &levels in &[12u32, 16, 21] {
+            let root = RootCube { min: Vec3::splat(-3.0), size: 6.0 };
+            let t = random_tree(&mut rng, root, levels, 3, 1 << levels.saturating_sub(14));
+            for _ in 0..3000 {
+                let rays = hard_packet(&mut rng, &root, levels);
+                assert_same::<Packet>(&t, &rays, levels);
+            }
+        }
+    }
+
+    #[test]
+    fn packet_agrees_with_the_reference() {
+        let mut rng = Rng(12);
+        for i in 0..20 {
+            let levels = 3 + (i % 5) as u32;
+            let root = random_root(&mut rng);
+            let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
+            let mut rays = random_rays(&mut rng, &root, 10_000);
+            rays.extend(hard_rays(&mut rng, &root, levels, 10_000));
+            let bad = check_against_reference::<Packet, _>(&t, levels, &rays);
+            assert!(bad.is_empty(), "tree {i}: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+        }
+    }
+
+    #[test]
+    fn empty_tree_and_empty_packets_miss() {
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
+        let empty = tree_from_coords(root, 3, &[]);
+        let rays = RayPacket { origin: Vec3::splat(-1.0), dirs: [Vec3::ONE.normalize(); 8], valid: 0xFF };
+        assert_eq!(Packet::trace(&empty, &rays, 3, &mut LaneCounters::default()), [Hit::MISS; 8]);
+        let t = tree_from_coords(root, 3, &[[1, 2, 3]]);
+        assert_same::<Packet>(&t, &RayPacket { valid: 0, ..rays }, 3);
+    }
+}

@@ -1,0 +1,88 @@
+//! The few SIMD wrappers the packet traversals use, kept apart from the
+//! algorithms (Embree's style) so the traversal code reads as the thesis's
+//! VEC- operations. Everything goes through `wide`, which picks SSE, AVX or a
+//! scalar fallback per target: there are no architecture-specific intrinsics here.
+
+pub use wide::{f32x8, i32x8};
+
+/// The lane bits of a comparison mask (the thesis's bitfield result of a
+/// VEC-COMPARE): bit k set when lane k compared true.
+#[inline(always)]
+pub fn bits(mask: f32x8) -> u8 {
+    mask.to_bitmask() as u8
+}
+
+/// The same for an integer comparison mask.
+#[inline(always)]
+pub fn bits_i(mask: i32x8) -> u8 {
+    mask.to_bitmask() as u8
+}
+
+/// The lanes of `v` as an array (a store; the compiler keeps it in registers
+/// where it can).
+#[inline(always)]
+pub fn lanes(v: f32x8) -> [f32; 8] {
+    v.to_array()
+}
+
+/// Lane `i` of `v`.
+#[inline(always)]
+pub fn lane_i(v: i32x8, i: u32) -> i32 {
+    v.to_array()[i as usize]
+}
+
+/// A float mask reinterpreted as an integer mask of the same lanes.
+#[inline(always)]
+pub fn as_i(mask: f32x8) -> i32x8 {
+    bytemuck::cast(mask)
+}
+
+/// Expands an 8-bit lane mask to a vector mask (all ones in the lanes whose bit
+/// is set), for write masks given as bitfields.
+#[allow(dead_code)]
+#[inline(always)]
+pub fn mask_of(bits: u8) -> f32x8 {
+    const LANE_BITS: i32x8 = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
+    bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
+}
+
+/// Lane-wise min and max. The traversals never feed them NaN in a lane whose
+/// result is used, so the cheap forms (no NaN fix-up) are exact; on ties of +0
+/// and −0 they may pick the other zero than `f32::min`, which no result can
+/// observe: zeros compare equal, and a world distance t0 + t·len of a zero t
+/// equals t0 either way.
+#[inline(always)]
+pub fn vmin(a: f32x8, b: f32x8) -> f32x8 {
+    a.fast_min(b)
+}
+
+#[inline(always)]
+pub fn vmax(a: f32x8, b: f32x8) -> f32x8 {
+    a.fast_max(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn masks_round_trip_through_bits() {
+        for b in 0..=255u8 {
+            assert_eq!(bits(mask_of(b)), b);
+        }
+    }
+
+    #[test]
+    fn min_and_max_match_f32_on_non_nan_values() {
+        let vals =
+            [0.0f32, -0.0, 1.0, -1.0, f32::MAX, -f32::MAX, f32::INFINITY, f32::NEG_INFINITY, 1e-30, 0.5];
+        for &x in &vals {
+            for &y in &vals {
+                let (a, b) = (f32x8::splat(x), f32x8::splat(y));
+                // Equal as numbers (±0 may differ in sign, see vmin).
+                assert!(lanes(vmin(a, b))[0] == x.min(y), "min({x}, {y})");
+                assert!(lanes(vmax(a, b))[0] == x.max(y), "max({x}, {y})");
+            }
+        }
+    }
+}
