@@ -7,7 +7,7 @@ use std::path::Path;
 use svocast::mesh::Mesh;
 use svocast::octree::Octree;
 use svocast::render::{trace_frame, Camera, Frame};
-use svocast::traverse::packet::Packet;
+use svocast::traverse::packet::{Packet, PacketFast};
 use svocast::traverse::scalar::Scalar;
 use svocast::traverse::Traversal;
 use svocast::voxelize::{voxelize, Method, Options};
@@ -66,6 +66,7 @@ fn assert_frames_equal<T: Traversal>(name: &str, t: &Octree) {
 
 fn all_traversals(name: &str, t: &Octree) {
     assert_frames_equal::<Packet>(name, t);
+    assert_frames_equal::<PacketFast>(name, t);
 }
 
 #[test]

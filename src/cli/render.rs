@@ -88,6 +88,10 @@ pub(crate) struct RenderArgs {
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     json: bool,
+    /// Count node visits (slower): adds lane occupancy, regroup splits per
+    /// packet and node visits per ray to the report and the JSON.
+    #[arg(long)]
+    stats: bool,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -151,7 +155,8 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting worker threads")?;
     let view: View = a.view.into();
     // Only the targets something reads are filled.
-    let targets = Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: view.needs_cost() };
+    let targets =
+        Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: a.stats || view.needs_cost() };
 
     let mut frame = Frame::default();
     let mut ms = Vec::with_capacity(a.frames);
@@ -191,6 +196,11 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
         rays / median / 1e3,
         a.output.display()
     );
+    if a.stats {
+        let line: Vec<String> =
+            traversal_stats(&frame, a.width, a.height).iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
+        eprintln!("traversal stats: {}", line.join(", "));
+    }
     if a.json {
         let j = serde_json::json!({
             "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
@@ -201,9 +211,27 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
             "nodes": tree.node_count(), "runtime_bytes": tree.runtime_bytes(),
             "depth_target": targets.depth,
         });
+        let mut j = j;
+        if a.stats {
+            for (k, v) in traversal_stats(&frame, a.width, a.height) {
+                j[k] = serde_json::json!(v);
+            }
+        }
         println!("{j}");
     }
     Ok(())
+}
+
+/// Counters of the last frame: average active lanes per node visit, regroup
+/// splits per 4×2 packet, and node visits per ray (lane visits / pixels).
+fn traversal_stats(frame: &Frame, width: u32, height: u32) -> [(&'static str, f64); 3] {
+    let l = &frame.lanes;
+    let packets = (width.div_ceil(4) * height.div_ceil(2)) as f64;
+    [
+        ("lane_occupancy", l.active_lanes as f64 / l.visits.max(1) as f64),
+        ("splits_per_packet", l.splits as f64 / packets),
+        ("node_visits_per_ray", l.active_lanes as f64 / (width as f64 * height as f64)),
+    ]
 }
 
 /// One frame's tracing, generic over the traversal.

@@ -104,14 +104,16 @@ pub trait Traversal: Sync {
 pub enum Algo {
     Scalar,
     Packet,
+    PacketFast,
 }
 
 impl Algo {
-    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Packet];
+    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Packet, Algo::PacketFast];
     pub fn name(self) -> &'static str {
         match self {
             Algo::Scalar => scalar::Scalar::NAME,
             Algo::Packet => packet::Packet::NAME,
+            Algo::PacketFast => packet::PacketFast::NAME,
         }
     }
     pub fn from_name(name: &str) -> Option<Algo> {
@@ -128,6 +130,7 @@ impl Algo {
         match self {
             Algo::Scalar => v.visit::<scalar::Scalar>(),
             Algo::Packet => v.visit::<packet::Packet>(),
+            Algo::PacketFast => v.visit::<packet::PacketFast>(),
         }
     }
 }

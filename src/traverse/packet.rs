@@ -217,6 +217,124 @@ impl Traversal for Packet {
     }
 }
 
+/// The same traversal with cheaper bookkeeping, found by profiling the literal
+/// one (see PACKET_NOTES.md): P_first and P_last stay bitfields (which of the
+/// compare-equal masks fired) instead of integer vectors, so regrouping is pure
+/// scalar bit arithmetic with no lane extraction or broadcast, and a group is
+/// found with one branch-free pass over ten bitfields. The rays, entries, order
+/// and arithmetic are the literal traversal's, so the results are too.
+pub struct PacketFast;
+
+impl Traversal for PacketFast {
+    const NAME: &'static str = "packet-fast";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        if store.is_empty() {
+            return out;
+        }
+        let seg = Segments::new(store, rays);
+        let mut s = seg.hit_root;
+        if s == 0 {
+            return out;
+        }
+        let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
+        stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+        let [ax, ay, az] = seg.a;
+        let [dx, dy, dz] = seg.d;
+        let [ix, iy, iz] = seg.inv;
+        let fmax = f32x8::splat(f32::MAX);
+        while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
+            let mut r = r & s;
+            if r == 0 {
+                continue;
+            }
+            counters.visit(r);
+            let tn = store.traversal(node);
+            if depth >= stop_depth || tn.is_leaf() {
+                seg.record(&mut out, node, tin, r);
+                s ^= r;
+                if s == 0 {
+                    break;
+                }
+                continue;
+            }
+            let [px, py, pz] = tn.planes.map(f32x8::splat);
+            let (lin_x, lin_y, lin_z) =
+                ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
+            let (lout_x, lout_y, lout_z) =
+                ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
+            let cross = |m: f32x8, plane: f32x8, a: f32x8, inv: f32x8| {
+                m.select(vmin(vmax((plane - a) * inv, tin), tout), fmax)
+            };
+            let tx = cross(lin_x ^ lout_x, px, ax, ix);
+            let ty = cross(lin_y ^ lout_y, py, ay, iy);
+            let tz = cross(lin_z ^ lout_z, pz, az, iz);
+            let tmin = vmin(vmin(tx, ty), tz);
+            let tmax = vmax(vmax(tx, ty), tz);
+            let tmid = vmax(vmin(tx, ty), vmin(vmax(tx, ty), tz));
+            let (min_y, min_z) = (bits(tmin.simd_eq(ty)), bits(tmin.simd_eq(tz)));
+            let (max_y, max_x) = (bits(tmax.simd_eq(ty)), bits(tmax.simd_eq(tx)));
+            // Lanes with equal (first_1, first_2) have equal P_first (later
+            // writes win: 1 over 2 over 4), likewise P_last.
+            let (first_1, first_2) = (min_z, min_y & !min_z);
+            let (last_4, last_2) = (max_x, max_y & !max_x);
+            let key = [
+                bits(lin_x),
+                bits(lin_y),
+                bits(lin_z),
+                bits(lout_x),
+                bits(lout_y),
+                bits(lout_z),
+                first_1,
+                first_2,
+                last_4,
+                last_2,
+            ];
+            let ts = [tin, tmin, tmid, tmax, tout];
+            let mut first = true;
+            while r != 0 {
+                let i = r.trailing_zeros();
+                // A lane differs from lane i where any key bitfield differs.
+                let mut differ = 0u8;
+                for &k in &key {
+                    differ |= k ^ 0u8.wrapping_sub((k >> i) & 1);
+                }
+                let q = r & !differ;
+                r ^= q;
+                if !first {
+                    counters.split();
+                }
+                first = false;
+                let bit = |m: u8, shift: u32| (((m >> i) & 1) as usize) << shift;
+                let ma = bit(key[0], 2) | bit(key[1], 1) | bit(key[2], 0);
+                let mb = bit(key[3], 2) | bit(key[4], 1) | bit(key[5], 0);
+                let pf = if bit(first_1, 0) != 0 {
+                    1
+                } else if bit(first_2, 0) != 0 {
+                    2
+                } else {
+                    4
+                };
+                let pl = if bit(last_4, 0) != 0 {
+                    4
+                } else if bit(last_2, 0) != 0 {
+                    2
+                } else {
+                    1
+                };
+                push_children(&mut stack, tn, node, depth, ma, mb, pf, pl, &ts, q);
+            }
+        }
+        out
+    }
+}
+
 /// PUSH-CHILD-NODES for the group `q`, which shares the entry and exit children
 /// `ma`, `mb` and the sort bits; back to front, as the scalar pushes.
 /// `ts` = [t_in, t_min, t_mid, t_max, t_out].
@@ -401,6 +519,7 @@ mod tests {
                 let rays = hard_packet(&mut rng, &root, levels);
                 let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
                 assert_same::<Packet>(&t, &rays, stop);
+                assert_same::<PacketFast>(&t, &rays, stop);
             }
         }
 
@@ -418,6 +537,7 @@ mod tests {
                 let dirs = [0; 8].map(|_| (base + rng.dir() * spread).normalize_or(Vec3::Z));
                 let rays = RayPacket { origin, dirs, valid: rng.below(256) as u8 | 1 };
                 assert_same::<Packet>(&t, &rays, levels);
+                assert_same::<PacketFast>(&t, &rays, levels);
             }
         }
     }
@@ -431,6 +551,7 @@ mod tests {
             for _ in 0..3000 {
                 let rays = hard_packet(&mut rng, &root, levels);
                 assert_same::<Packet>(&t, &rays, levels);
+                assert_same::<PacketFast>(&t, &rays, levels);
             }
         }
     }
@@ -446,6 +567,13 @@ mod tests {
             rays.extend(hard_rays(&mut rng, &root, levels, 10_000));
             let bad = check_against_reference::<Packet, _>(&t, levels, &rays);
             assert!(bad.is_empty(), "tree {i}: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+            let bad = check_against_reference::<PacketFast, _>(&t, levels, &rays);
+            assert!(
+                bad.is_empty(),
+                "fast, tree {i}: {} disagree, e.g. {:?}",
+                bad.len(),
+                &bad[..bad.len().min(3)]
+            );
         }
     }
 
