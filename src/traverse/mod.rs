@@ -119,9 +119,11 @@ impl Algo {
     pub fn from_name(name: &str) -> Option<Algo> {
         Self::ALL.iter().copied().find(|a| a.name() == name)
     }
-    /// The fastest traversal, the default.
+    /// The fastest traversal, the default: the literal packet traversal beat
+    /// the scalar one in every side-by-side run on the dragon and was ahead of
+    /// `packet-fast` in the baseline (SSE2) build (PACKET_NOTES.md).
     pub fn fastest() -> Algo {
-        Algo::Scalar
+        Algo::Packet
     }
 
     /// Calls `v` with the traversal type this value names, so that callers
