@@ -89,6 +89,10 @@ pub(crate) struct RenderArgs {
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     pub(crate) json: bool,
+    /// Count node visits (slower): adds lane occupancy, regroup splits per
+    /// packet and node visits per ray to the report and the JSON.
+    #[arg(long)]
+    pub(crate) stats: bool,
     /// How an .svo input is held: through the page store (paged) or in the
     /// foundation's flat arrays (flat, for measuring the page table's cost).
     #[arg(long, value_enum, default_value_t = StoreArg::Paged)]
@@ -220,7 +224,8 @@ fn render<S: NodeStore>(
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let view: View = a.view.into();
     // Only the targets something reads are filled.
-    let targets = Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: view.needs_cost() };
+    let targets =
+        Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: a.stats || view.needs_cost() };
 
     let mut frame = Frame::default();
     let mut ms = Vec::with_capacity(a.frames);
@@ -251,8 +256,13 @@ fn render<S: NodeStore>(
         rays / median / 1e3,
         a.output.display()
     );
+    if a.stats {
+        let line: Vec<String> =
+            traversal_stats(&frame, a.width, a.height).iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
+        eprintln!("traversal stats: {}", line.join(", "));
+    }
     if a.json {
-        let j = serde_json::json!({
+        let mut j = serde_json::json!({
             "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
             "threads": threads, "frames": a.frames, "levels": levels, "stop_depth": stop,
             "best_ms": best, "median_ms": median, "frame_ms": ms,
@@ -260,6 +270,11 @@ fn render<S: NodeStore>(
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": targets.depth,
         });
+        if a.stats {
+            for (k, v) in traversal_stats(&frame, a.width, a.height) {
+                j[k] = serde_json::json!(v);
+            }
+        }
         println!("{j}");
     }
     Ok(())
@@ -279,6 +294,17 @@ impl<S: NodeStore> AlgoVisitor for TraceFrame<'_, S> {
     fn visit<T: Traversal>(self) {
         trace_frame_with::<T, S>(self.store, self.camera, self.stop, self.targets, self.frame)
     }
+}
+
+/// Lane and cost figures of a frame traced with the cost target.
+fn traversal_stats(frame: &Frame, width: u32, height: u32) -> [(&'static str, f64); 3] {
+    let l = &frame.lanes;
+    let packets = (width.div_ceil(4) * height.div_ceil(2)) as f64;
+    [
+        ("lane_occupancy", l.active_lanes as f64 / l.visits.max(1) as f64),
+        ("splits_per_packet", l.splits as f64 / packets),
+        ("node_visits_per_ray", l.active_lanes as f64 / (width as f64 * height as f64)),
+    ]
 }
 
 /// Writes the PNG and whichever render targets were asked for.

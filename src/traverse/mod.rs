@@ -2,6 +2,7 @@
 //!
 //! * [`scalar`]: the thesis's single-ray traversal (section 2.1, appendix A.1.1–A.1.2);
 //! * [`esvo`]: the benchmark traversal of Laine and Karras (thesis 2.3.1, 5.3);
+//! * [`packet`]: the thesis's 8-ray packet traversal (section 2.2, appendix A.1.3–A.1.5);
 //! * [`reference`]: an independent f64 brute-force caster the fast ones are checked against.
 //!
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
@@ -9,8 +10,10 @@
 //! or the deepest resident node) and the distance at which the ray enters it.
 
 pub mod esvo;
+pub mod packet;
 pub mod reference;
 pub mod scalar;
+mod simd;
 #[doc(hidden)]
 pub mod testing;
 
@@ -103,22 +106,28 @@ pub trait Traversal: Sync {
 pub enum Algo {
     Scalar,
     Esvo,
+    Packet,
+    PacketFast,
 }
 
 impl Algo {
-    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Esvo];
+    pub const ALL: &'static [Algo] = &[Algo::Scalar, Algo::Packet, Algo::PacketFast, Algo::Esvo];
     pub fn name(self) -> &'static str {
         match self {
             Algo::Scalar => scalar::Scalar::NAME,
             Algo::Esvo => esvo::Esvo::NAME,
+            Algo::Packet => packet::Packet::NAME,
+            Algo::PacketFast => packet::PacketFast::NAME,
         }
     }
     pub fn from_name(name: &str) -> Option<Algo> {
         Self::ALL.iter().copied().find(|a| a.name() == name)
     }
-    /// The fastest traversal, the default.
+    /// The fastest traversal, the default: the literal packet traversal beat
+    /// the scalar one in every side-by-side run on the dragon and was ahead of
+    /// `packet-fast` in the baseline (SSE2) build (PACKET_NOTES.md).
     pub fn fastest() -> Algo {
-        Algo::Scalar
+        Algo::Packet
     }
 
     /// Calls `v` with the traversal type this value names, so that callers
@@ -127,6 +136,8 @@ impl Algo {
         match self {
             Algo::Scalar => v.visit::<scalar::Scalar>(),
             Algo::Esvo => v.visit::<esvo::Esvo>(),
+            Algo::Packet => v.visit::<packet::Packet>(),
+            Algo::PacketFast => v.visit::<packet::PacketFast>(),
         }
     }
 }
