@@ -1,9 +1,10 @@
 //! `svocast view`: the interactive viewer over an .svo, a mesh or the bundled model.
 
 use super::render::{load_input, parse_algo};
-use super::MethodArg;
+use super::{is_svo, MethodArg};
+use crate::store::{Store, Streamer};
 use crate::traverse::Algo;
-use crate::viewer::{self, Loaded, Options};
+use crate::viewer::{self, Loaded, Options, Streamed};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,6 +37,9 @@ pub(crate) struct ViewArgs {
     /// PATH, quit), then exit.
     #[arg(long)]
     script: Option<PathBuf>,
+    /// Cap on resident node data in MB when streaming an .svo (default: room for the whole file).
+    #[arg(long)]
+    memory_budget: Option<f64>,
     /// Write per-frame timings (tab-separated) to FILE at exit.
     #[arg(long, hide = true)]
     frame_log: Option<PathBuf>,
@@ -57,16 +61,24 @@ pub(crate) fn run(a: ViewArgs) -> Result<()> {
     if let Some(n) = a.threads {
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("starting worker threads")?;
     }
-    let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, false)?;
-    let opts = Options {
+    let opts = |name: String| Options {
         width: a.width,
         height: a.height,
         name,
         stop_depth: a.stop_depth,
         algo: a.algo,
         script,
-        frame_log: a.frame_log,
+        frame_log: a.frame_log.clone(),
         fixed_step: a.fixed_step,
     };
-    viewer::run(&Loaded(Arc::new(tree)), opts)
+    // An .svo streams through the page store; a mesh is voxelized in memory.
+    if let Some(p) = a.input.as_ref().filter(|p| is_svo(p)) {
+        let store = Store::open(p, a.memory_budget.map(|mb| (mb * 1e6) as u64))?;
+        return viewer::run(&Streamed(Streamer::start(store)), opts(p.display().to_string()));
+    }
+    if a.memory_budget.is_some() {
+        bail!("--memory-budget needs an .svo file (voxelize the mesh first)");
+    }
+    let (tree, name) = load_input(a.input.as_ref(), a.levels, a.method, false)?;
+    viewer::run(&Loaded(Arc::new(tree)), opts(name))
 }

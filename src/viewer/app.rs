@@ -116,6 +116,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<()> {
         if targets.depth {
             ctl.update_lod(nearest_hit(&frame), h);
         }
+        scene.after_frame(&camera, ctl.stop_depth);
         let streaming = scene.streaming();
         drop(store);
         if let Err(e) = window.update_with_buffer(&pixels, w as usize, h as usize) {

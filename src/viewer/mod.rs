@@ -17,4 +17,4 @@ pub mod script;
 
 pub use app::{check_display, run, Options};
 pub use controls::{help_text, lod_depth, Controls, HELP};
-pub use scene::{Loaded, Scene, StreamingStats};
+pub use scene::{Loaded, Scene, Streamed, StreamingStats};

@@ -4,6 +4,8 @@
 //! data by swapping the `Arc` while frames in flight keep the old one.
 
 use crate::octree::{NodeStore, Octree};
+use crate::render::Camera;
+use crate::store::{Request, Snapshot, Streamer};
 use std::sync::Arc;
 
 /// Figures a streaming store reports for the title bar; `None` fields are not
@@ -23,6 +25,29 @@ pub trait Scene: Send + Sync {
     fn snapshot(&self) -> Arc<Self::Store>;
     fn streaming(&self) -> StreamingStats {
         StreamingStats::default()
+    }
+    /// Called after each frame with the camera and the depth the viewer wants
+    /// (its level of detail); a streaming source asks its loader for it.
+    fn after_frame(&self, _camera: &Camera, _depth: u32) {}
+}
+
+/// An .svo file streamed through the page store: a loader thread pages
+/// subspaces in for the view while frames render from published snapshots.
+pub struct Streamed(pub Streamer);
+
+impl Scene for Streamed {
+    type Store = Snapshot;
+    fn snapshot(&self) -> Arc<Snapshot> {
+        self.0.snapshot()
+    }
+    fn streaming(&self) -> StreamingStats {
+        StreamingStats {
+            resident_bytes: Some(self.0.snapshot().resident_bytes()),
+            pending_loads: Some(self.0.pending() as u64),
+        }
+    }
+    fn after_frame(&self, camera: &Camera, depth: u32) {
+        self.0.request(Request { eye: camera.eye, frustum: Some(camera.frustum_planes()), depth });
     }
 }
 
