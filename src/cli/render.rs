@@ -106,6 +106,10 @@ pub(crate) struct RenderArgs {
     /// With --stream: keep rendering after --frames until loading has finished.
     #[arg(long)]
     pub(crate) until_loaded: bool,
+    /// With --stream --until-loaded: once loaded, jump the eye here (same target)
+    /// and render until loaded again, timing the jump.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub(crate) jump: Option<Vec3>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -178,6 +182,7 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     if a.stream {
         return stream::run(&a, svo.unwrap(), threads, &pool);
     }
+    let t_load = Instant::now();
     let (source, name) = match svo {
         Some(p) if a.store == StoreArg::Paged => {
             (Source::Paged(Box::new(Store::open_full(p)?)), p.display().to_string())
@@ -187,9 +192,10 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
             (Source::Flat(tree), name)
         }
     };
+    let load_s = t_load.elapsed().as_secs_f64();
     match &source {
-        Source::Flat(t) => render(&a, t, &name, threads, &pool, "flat"),
-        Source::Paged(s) => render(&a, &*s.snapshot(), &name, threads, &pool, "paged"),
+        Source::Flat(t) => render(&a, t, &name, threads, &pool, "flat", load_s),
+        Source::Paged(s) => render(&a, &*s.snapshot(), &name, threads, &pool, "paged", load_s),
     }
 }
 
@@ -217,6 +223,7 @@ fn render<S: NodeStore>(
     threads: usize,
     pool: &rayon::ThreadPool,
     store_kind: &str,
+    load_s: f64,
 ) -> Result<()> {
     let camera = camera_for(a, &store.root_cube())?;
     let levels = store.levels();
@@ -268,7 +275,7 @@ fn render<S: NodeStore>(
             "best_ms": best, "median_ms": median, "frame_ms": ms,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
-            "store": store_kind, "depth_target": targets.depth,
+            "store": store_kind, "depth_target": targets.depth, "load_s": load_s,
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {

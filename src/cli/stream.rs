@@ -34,12 +34,12 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
     let store = Store::open(path, budget)?;
     let (root, levels) = (store.root(), store.levels());
     let disk = store.disk_bytes();
-    let camera = camera_for(a, &root)?;
+    let mut camera = camera_for(a, &root)?;
     let stop = a.stop_depth.unwrap_or(levels).min(levels);
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let streamer = Streamer::start(store);
     let t_start = Instant::now();
-    let request = |depth: u32| {
+    let request = |camera: &crate::render::Camera, depth: u32| {
         streamer.request(Request {
             eye: camera.eye,
             frustum: Some(camera.frustum_planes()),
@@ -47,7 +47,10 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
         })
     };
     let start_depth = desired_depth(&Frame::default(), &camera, &root, levels);
-    request(start_depth);
+    request(&camera, start_depth);
+    let mut jump = a.jump.filter(|_| a.until_loaded);
+    let mut jumped_at: Option<f64> = None;
+    let mut jump_loaded: Option<f64> = None;
     // The depth target drives the level of detail, so streaming always fills it.
     let targets = Targets { depth: true, cost: false };
     let mut frame = Frame::default();
@@ -68,7 +71,7 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
         let frame_ms = t.elapsed().as_secs_f64() * 1e3;
         ms.push(frame_ms);
         let want = desired_depth(&frame, &camera, &root, levels);
-        request(want);
+        request(&camera, want);
         for w in streamer.take_warnings() {
             eprintln!("warning: {w}");
         }
@@ -76,6 +79,9 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
         let loaded = streamer.idle() && pending == 0;
         if loaded && filled_at.is_none() {
             filled_at = Some(t_start.elapsed().as_secs_f64());
+        }
+        if let (true, Some(at), None) = (loaded, jumped_at, jump_loaded) {
+            jump_loaded = Some(t_start.elapsed().as_secs_f64() - at);
         }
         if a.json {
             let j = serde_json::json!({
@@ -90,6 +96,14 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
         last_snapshot = snap;
         n += 1;
         if a.until_loaded && n >= a.frames && loaded {
+            if let Some(eye) = jump.take() {
+                camera = crate::render::Camera::new(eye, camera.target, a.up, a.fov, a.width, a.height);
+                jumped_at = Some(t_start.elapsed().as_secs_f64());
+                request(&camera, desired_depth(&Frame::default(), &camera, &root, levels));
+                // The loader needs a moment to see the request before "idle" means done.
+                std::thread::sleep(std::time::Duration::from_millis(1));
+                continue;
+            }
             break;
         }
     }
@@ -129,7 +143,7 @@ pub(crate) fn run(a: &RenderArgs, path: &Path, threads: usize, pool: &rayon::Thr
             "build_seconds": ls.build_seconds, "load_mb_per_s": mb(ls.bytes_read) / ls.read_seconds.max(1e-9),
             "pages_per_s": ls.pages_read as f64 / (ls.read_seconds + ls.build_seconds).max(1e-9),
             "loaded_after_s": filled_at, "damaged_pages": ls.damaged_pages, "disk_bytes": disk,
-            "target_depth": last_snapshot.target_depth,
+            "target_depth": last_snapshot.target_depth, "jump_loaded_after_s": jump_loaded,
             "peak_rss_bytes": crate::util::mem::peak_rss_bytes(),
         });
         println!("{j}");
