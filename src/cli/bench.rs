@@ -12,6 +12,7 @@ use super::{voxelize_mesh, MethodArg};
 use crate::generate::{hairball, HairballOptions};
 use crate::octree::{file, Octree};
 use crate::render::{trace_frame_with, Camera, Frame, Targets};
+use crate::store::{Snapshot, Store};
 use crate::traverse::{Algo, AlgoVisitor, Traversal};
 use crate::util::{atomic, stats};
 use anyhow::{bail, Context, Result};
@@ -56,11 +57,14 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     }
 }
 
-/// One model's memory figures.
+/// One model: its memory figures and the page store the frames render from
+/// (every traversal reads the same virtualized node data, as in the thesis's
+/// comparison).
 struct Model {
     name: String,
     tree: Octree,
     disk_bytes: u64,
+    store: Store,
 }
 
 /// One timed (model, traversal, resolution).
@@ -96,19 +100,20 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
-/// The size of the model's `.svo` file, written to a scratch file and removed.
-fn disk_bytes(tree: &Octree, tag: usize) -> Result<u64> {
+/// Writes the model's `.svo` to a scratch file, loads it whole through the page
+/// store and removes the file: its size and the loaded store.
+fn virtualize(tree: &Octree, tag: usize) -> Result<(u64, Store)> {
     let path = std::env::temp_dir().join(format!("svocast-bench-{}-{tag}.svo", std::process::id()));
     let result = file::write(tree, &path, file::DEFAULT_PAGE_SIZE)
         .map_err(anyhow::Error::from)
-        .and_then(|_| Ok(std::fs::metadata(&path)?.len()));
+        .and_then(|bytes| Ok((bytes, Store::open_full(&path)?)));
     let _ = std::fs::remove_file(&path);
     result.with_context(|| format!("writing {}", path.display()))
 }
 
 /// Times `frames` frames after a warm-up one, returning each frame's milliseconds.
 struct TimeFrames<'a> {
-    tree: &'a Octree,
+    tree: &'a Snapshot,
     camera: &'a Camera,
     frames: usize,
     frame: &'a mut Frame,
@@ -119,11 +124,11 @@ impl AlgoVisitor for TimeFrames<'_> {
     fn visit<T: Traversal>(self) -> Vec<f64> {
         let stop = self.tree.levels;
         let targets = Targets::default();
-        trace_frame_with::<T, Octree>(self.tree, self.camera, stop, targets, self.frame);
+        trace_frame_with::<T, Snapshot>(self.tree, self.camera, stop, targets, self.frame);
         (0..self.frames)
             .map(|_| {
                 let t = Instant::now();
-                trace_frame_with::<T, Octree>(self.tree, self.camera, stop, targets, self.frame);
+                trace_frame_with::<T, Snapshot>(self.tree, self.camera, stop, targets, self.frame);
                 t.elapsed().as_secs_f64() * 1e3
             })
             .collect()
@@ -153,8 +158,8 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     drop(mesh);
     let mut models = Vec::new();
     for (i, (tree, name)) in [(first, first_name), (ball, "hairball".to_string())].into_iter().enumerate() {
-        let disk_bytes = disk_bytes(&tree, i)?;
-        models.push(Model { name, tree, disk_bytes });
+        let (disk_bytes, store) = virtualize(&tree, i)?;
+        models.push(Model { name, tree, disk_bytes, store });
     }
 
     let mut records = Vec::new();
@@ -163,9 +168,10 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         for &algo in Algo::ALL {
             for &(w, h) in &a.resolutions {
                 let camera = Camera::framing(&m.tree.root, w, h);
+                let snapshot = m.store.snapshot();
                 let ms = pool.install(|| {
                     algo.dispatch(TimeFrames {
-                        tree: &m.tree,
+                        tree: &snapshot,
                         camera: &camera,
                         frames: a.frames,
                         frame: &mut frame,
