@@ -192,13 +192,7 @@ impl Traversal for Esvo {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
-        for (k, hit) in out.iter_mut().enumerate() {
-            if rays.valid & (1 << k) != 0 {
-                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, counters);
-            }
-        }
-        out
+        super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
     }
 }
 
@@ -338,8 +332,7 @@ mod tests {
             };
             let t = random_tree(&mut rng, root, levels, 6 + i % 10, 1 + (i % 3) as u32);
             let rays = random_rays(&mut rng, &root, 10_000);
-            let bad = check_against_reference::<Esvo, _>(&t, levels, &rays);
-            assert!(bad.is_empty(), "tree {i}: {} disagree, e.g. {:?}", bad.len(), &bad[..bad.len().min(3)]);
+            assert_matches_reference::<Esvo, _>(&t, levels, &rays, &format!("tree {i}"));
         }
     }
 
@@ -455,13 +448,7 @@ mod tests {
             let block = 1u32 << levels.saturating_sub(17);
             let t = random_tree(&mut rng, root, levels, 3, block.max(8));
             let rays = random_rays(&mut rng, &root, 20_000);
-            let bad = check_against_reference::<Esvo, _>(&t, levels, &rays);
-            assert!(
-                bad.is_empty(),
-                "{levels} levels: {} disagree, e.g. {:?}",
-                bad.len(),
-                &bad[..bad.len().min(3)]
-            );
+            assert_matches_reference::<Esvo, _>(&t, levels, &rays, &format!("{levels} levels"));
         }
     }
 

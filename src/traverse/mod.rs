@@ -180,6 +180,37 @@ pub fn clip_root(cube: &RootCube, origin: Vec3, dir: Vec3) -> Option<(f32, f32)>
     }
 }
 
+/// Runs a single-ray traversal on each valid lane of a packet in turn,
+/// crediting each ray's node visits to its own lane (per-pixel costs).
+#[inline]
+pub(crate) fn each_lane<C: Counters>(
+    rays: &RayPacket,
+    counters: &mut C,
+    mut trace: impl FnMut(Vec3, Vec3, &mut LaneOf<'_, C>) -> Hit,
+) -> [Hit; 8] {
+    let mut out = [Hit::MISS; 8];
+    for (k, hit) in out.iter_mut().enumerate() {
+        if rays.valid & (1 << k) != 0 {
+            let mut lane = LaneOf { inner: &mut *counters, lane: 1 << k };
+            *hit = trace(rays.origin, rays.dirs[k], &mut lane);
+        }
+    }
+    out
+}
+
+/// Credits a single ray's visits to its lane of the packet.
+pub(crate) struct LaneOf<'a, C: Counters> {
+    inner: &'a mut C,
+    lane: u8,
+}
+
+impl<C: Counters> Counters for LaneOf<'_, C> {
+    #[inline(always)]
+    fn visit(&mut self, _lanes: u8) {
+        self.inner.visit(self.lane);
+    }
+}
+
 /// Casts single rays one at a time with traversal `T` (tests and tools).
 pub fn trace_one<T: Traversal, S: NodeStore + ?Sized>(
     store: &S,

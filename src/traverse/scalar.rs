@@ -213,27 +213,7 @@ impl Traversal for Scalar {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
-        for (k, hit) in out.iter_mut().enumerate() {
-            if rays.valid & (1 << k) != 0 {
-                let mut lane = LaneOf { inner: &mut *counters, lane: 1 << k };
-                *hit = trace_ray(store, rays.origin, rays.dirs[k], stop_depth, &mut lane);
-            }
-        }
-        out
-    }
-}
-
-/// Credits a single ray's visits to its lane of the packet, so per-pixel costs
-/// and per-lane counts land on the right pixel.
-struct LaneOf<'a, C: Counters> {
-    inner: &'a mut C,
-    lane: u8,
-}
-impl<C: Counters> Counters for LaneOf<'_, C> {
-    #[inline(always)]
-    fn visit(&mut self, _lanes: u8) {
-        self.inner.visit(self.lane);
+        super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
     }
 }
 
@@ -249,14 +229,7 @@ mod tests {
     }
 
     fn assert_agrees(t: &Octree, stop: u32, rays: &[(Vec3, Vec3)], what: &str) {
-        let bad = check_against_reference::<Scalar, _>(t, stop, rays);
-        assert!(
-            bad.is_empty(),
-            "{what}: {} of {} rays disagree with the reference, e.g. {:?}",
-            bad.len(),
-            rays.len(),
-            &bad[..bad.len().min(3)]
-        );
+        assert_matches_reference::<Scalar, _>(t, stop, rays, what);
     }
 
     fn node_at(t: &Octree, depth: u32, c: [u32; 3]) -> u32 {

@@ -244,3 +244,21 @@ pub fn check_against_reference<T: Traversal, S: NodeStore + ?Sized>(
 pub fn dvec(v: Vec3) -> DVec3 {
     v.as_dvec3()
 }
+
+/// Asserts that traversal `T` agrees with the reference on every ray.
+#[track_caller]
+pub fn assert_matches_reference<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    stop_depth: u32,
+    rays: &[(Vec3, Vec3)],
+    what: &str,
+) {
+    let bad = check_against_reference::<T, S>(store, stop_depth, rays);
+    assert!(
+        bad.is_empty(),
+        "{what}: {} of {} rays disagree with the reference, e.g. {:?}",
+        bad.len(),
+        rays.len(),
+        &bad[..bad.len().min(3)]
+    );
+}
