@@ -25,6 +25,7 @@
 //! under a temporary name and renamed into place.
 
 use super::{Octree, RootCube, StorageNode};
+use crate::store::layout::LevelSource;
 use crate::store::SubspaceLink;
 use crate::util::atomic::AtomicFile;
 use glam::Vec3;
@@ -226,68 +227,88 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
 /// Writes `tree` to `path` atomically: nodes in the SubspaceLink layout (thesis
 /// 3.2.2) in pages of `page_size` nodes. Returns the file size.
 pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, FileError> {
+    let mut src = crate::store::layout::tree_levels(tree);
+    write_levels(&mut src, tree.root, tree.levels, &tree.nodes_per_level, path, page_size)
+}
+
+/// Writes a hierarchy given as per-level streams (see [`LevelSource`]) to `path`
+/// atomically, laying it out as it goes: node pages stream straight to the file
+/// behind a placeholder header, the SubspaceLinks, page checksums and level
+/// counts follow them, and the header is written last. Returns the file size.
+pub fn write_levels<S: LevelSource>(
+    src: &mut S,
+    root: RootCube,
+    levels: u32,
+    nodes_per_level: &[u64],
+    path: &Path,
+    page_size: u32,
+) -> Result<u64, FileError> {
     let io = |e: std::io::Error| ferr(path, format!("cannot write: {e}"));
     assert!(page_size > 0);
-    let layout = crate::store::layout(tree, page_size);
-    let n = tree.storage.len() as u64;
+    let n: u64 = nodes_per_level.iter().sum();
     let pages = n.div_ceil(page_size as u64);
-    let levels_bytes: Vec<u8> = tree.nodes_per_level.iter().flat_map(|c| c.to_le_bytes()).collect();
-    let link_bytes: &[u8] = bytemuck::cast_slice(&layout.links);
-    let mut page_crcs: Vec<u8> = Vec::with_capacity(pages as usize * 4);
     let mut header = Header {
         version: VERSION,
-        levels: tree.levels,
+        levels,
         page_size,
-        root: tree.root,
+        root,
         node_count: n,
         page_count: pages,
-        sections: vec![
-            Section {
-                kind: SECTION_LEVELS,
-                layout: 0,
-                offset: 0,
-                length: levels_bytes.len() as u64,
-                crc: crc32fast::hash(&levels_bytes),
-            },
-            Section {
-                kind: SECTION_LINKS,
-                layout: 0,
-                offset: 0,
-                length: link_bytes.len() as u64,
-                crc: crc32fast::hash(link_bytes),
-            },
-            Section { kind: SECTION_PAGE_CRCS, layout: 0, offset: 0, length: pages * 4, crc: 0 },
-            Section {
-                kind: SECTION_NODES,
-                layout: LAYOUT_SUBSPACE_LINKS,
-                offset: 0,
-                length: n * NODE_BYTES as u64,
-                crc: 0,
-            },
-        ],
+        sections: [SECTION_NODES, SECTION_LINKS, SECTION_PAGE_CRCS, SECTION_LEVELS]
+            .map(|kind| Section { kind, layout: 0, offset: 0, length: 0, crc: 0 })
+            .to_vec(),
     };
+    header.sections[0].layout = LAYOUT_SUBSPACE_LINKS;
+    let mut f = AtomicFile::create(path).map_err(io)?;
+    f.write_all(&vec![0u8; header.bytes() as usize]).map_err(io)?;
     // Nodes stream through one page-sized buffer, in the layout's order.
     let mut page_buf: Vec<StorageNode> = Vec::with_capacity(page_size as usize);
-    let mut node_bytes_out: Vec<u8> = Vec::with_capacity(n as usize * NODE_BYTES);
-    for chunk in layout.order.chunks(page_size as usize) {
-        page_buf.clear();
-        page_buf.extend(chunk.iter().map(|&old| tree.storage[old as usize]));
-        let bytes: &[u8] = bytemuck::cast_slice(&page_buf);
+    let mut page_crcs: Vec<u8> = Vec::with_capacity(pages as usize * 4);
+    let mut written = 0u64;
+    let mut flush = |page: &mut Vec<StorageNode>, f: &mut AtomicFile| -> Result<(), String> {
+        let bytes: &[u8] = bytemuck::cast_slice(page);
         page_crcs.extend_from_slice(&crc32fast::hash(bytes).to_le_bytes());
-        node_bytes_out.extend_from_slice(bytes);
+        f.write_all(bytes).map_err(|e| format!("cannot write: {e}"))?;
+        page.clear();
+        Ok(())
+    };
+    let links = if n == 0 {
+        Vec::new()
+    } else {
+        crate::store::layout::layout_stream(src, page_size, |_, node| {
+            page_buf.push(node);
+            written += 1;
+            if page_buf.len() == page_size as usize {
+                flush(&mut page_buf, &mut f)?;
+            }
+            Ok(())
+        })
+        .map_err(|m| ferr(path, m))?
+    };
+    if !page_buf.is_empty() {
+        flush(&mut page_buf, &mut f).map_err(|m| ferr(path, m))?;
     }
-    header.sections[2].crc = crc32fast::hash(&page_crcs);
+    if written != n {
+        return Err(ferr(path, format!("the hierarchy holds {written} nodes, its level counts say {n}")));
+    }
+    let link_bytes: &[u8] = bytemuck::cast_slice(&links);
+    let levels_bytes: Vec<u8> = nodes_per_level.iter().flat_map(|c| c.to_le_bytes()).collect();
     let mut offset = header.bytes();
-    for s in header.sections.iter_mut() {
+    for (s, bytes) in header.sections.iter_mut().zip([
+        None,
+        Some(link_bytes),
+        Some(&page_crcs[..]),
+        Some(&levels_bytes[..]),
+    ]) {
         s.offset = offset;
+        s.length = bytes.map_or(n * NODE_BYTES as u64, |b| b.len() as u64);
+        s.crc = bytes.map_or(0, crc32fast::hash);
         offset += s.length;
     }
-    let mut f = AtomicFile::create(path).map_err(io)?;
-    f.write_all(&encode_header(&header)).map_err(io)?;
-    f.write_all(&levels_bytes).map_err(io)?;
     f.write_all(link_bytes).map_err(io)?;
     f.write_all(&page_crcs).map_err(io)?;
-    f.write_all(&node_bytes_out).map_err(io)?;
+    f.write_all(&levels_bytes).map_err(io)?;
+    f.rewrite_start(&encode_header(&header)).map_err(io)?;
     f.commit().map_err(io)?;
     Ok(offset)
 }
@@ -369,6 +390,11 @@ impl SvoFile {
             file,
             disk_bytes: len,
         })
+    }
+
+    /// Byte offset of the node array in the file.
+    pub fn node_offset(&self) -> u64 {
+        self.nodes.offset
     }
 
     /// Node index range of `page`.
@@ -485,11 +511,10 @@ mod tests {
 
     #[test]
     fn flipped_bit_in_a_page_is_located() {
-        let e = damaged(|b| {
-            let last = b.len() - 100;
-            b[last] ^= 0x10
-        });
-        assert!(e.contains("damaged") && e.contains("page"), "{e}");
+        // Nodes follow the header and section table; this is in page 1.
+        let at = HEADER_BYTES + 4 * SECTION_BYTES + 64 * NODE_BYTES + 40;
+        let e = damaged(|b| b[at] ^= 0x10);
+        assert!(e.contains("damaged") && e.contains("page 1 (nodes 64..128"), "{e}");
     }
 
     #[test]

@@ -6,61 +6,66 @@
 //! one [`SubspaceLink`]; the links come out in depth-first order.
 //!
 //! Breadth-first order within a queue and child-index order across queues agree,
-//! so every level's nodes are written in path-key order (a test checks it): the
-//! layout reads each level of the hierarchy once, front to back.
+//! so every level's nodes are written in path-key order. The layout therefore
+//! reads each level of the hierarchy once, front to back ([`LevelSource`]), and
+//! writes nodes as it goes: a large model is laid out from per-level streams on
+//! disk without the hierarchy in memory (thesis 5.1's incremental writing).
 
 use super::link::{cell_planes, child_cell, octant_below, SubspaceLink, NONE};
-use crate::octree::{NodeStore, Octree, NIL};
+use crate::octree::{Octree, StorageNode, NIL};
 use std::collections::VecDeque;
 
-/// The result: the new node order and the links.
-pub struct Layout {
-    /// `order[new] = old` node index.
-    pub order: Vec<u32>,
-    pub links: Vec<SubspaceLink>,
+/// The hierarchy as per-level streams: `next(depth)` yields that level's nodes
+/// in path-key order, one at a time, each exactly once.
+pub trait LevelSource {
+    /// The next node at `depth`, with the path key it was stored under if the
+    /// source knows it (checked against the cell the layout expects).
+    fn next(&mut self, depth: u32) -> Result<(StorageNode, Option<u64>), String>;
 }
 
-/// A queue of the writer: nodes still to write (old indices, with depth and cell).
+/// A node still to write: its depth and cell, its parent's new index and its
+/// child index there.
+#[derive(Clone, Copy)]
+struct Pending {
+    depth: u32,
+    cell: [u32; 3],
+    parent: u32,
+    slot: u8,
+}
+
 struct Queue {
-    nodes: VecDeque<(u32, u32, [u32; 3])>,
+    nodes: VecDeque<Pending>,
     depth: u32,
     cell: [u32; 3],
     parent_link: u32,
     slot: usize,
 }
 
-/// Lays `tree` out in pages of `page_size` nodes.
-pub fn layout(tree: &Octree, page_size: u32) -> Layout {
+/// Lays the hierarchy of `src` out in pages of `page_size` nodes, calling `emit`
+/// with each node (and its depth) in file order; returns the links.
+pub fn layout_stream<S: LevelSource>(
+    src: &mut S,
+    page_size: u32,
+    mut emit: impl FnMut(u32, StorageNode) -> Result<(), String>,
+) -> Result<Vec<SubspaceLink>, String> {
     assert!(page_size > 0);
-    let n = tree.node_count();
-    let mut order = Vec::with_capacity(n);
     let mut links: Vec<SubspaceLink> = Vec::new();
-    if n == 0 {
-        return Layout { order, links };
-    }
-    // Old index → (new index, parent old index, slot in parent).
-    let mut new_index = vec![NONE; n];
-    let mut parent_of = vec![(NONE, 0u32); n];
-    let mut stack = vec![Queue {
-        nodes: VecDeque::from([(0, 0, [0; 3])]),
-        depth: 0,
-        cell: [0; 3],
-        parent_link: NONE,
-        slot: 0,
-    }];
+    let root = Pending { depth: 0, cell: [0; 3], parent: NONE, slot: 0 };
+    let mut stack =
+        vec![Queue { nodes: VecDeque::from([root]), depth: 0, cell: [0; 3], parent_link: NONE, slot: 0 }];
+    let mut next_index = 0u32;
     let mut fill = 0u32;
     while let Some(mut q) = stack.pop() {
-        let (first, first_depth, _) = q.nodes[0];
-        let (pold, pslot) = parent_of[first as usize];
+        let first = q.nodes[0];
         let li = links.len() as u32;
         links.push(SubspaceLink {
             subspace_depth: q.depth,
             subspace_planes: cell_planes(q.depth, q.cell).map(f32::to_bits),
             node_count: 0,
-            start_node: order.len() as u32,
-            start_node_parent: if pold == NONE { NONE } else { new_index[pold as usize] },
-            start_node_parent_child_index: if pold == NONE { 0 } else { pslot },
-            start_node_depth: first_depth,
+            start_node: next_index,
+            start_node_parent: first.parent,
+            start_node_parent_child_index: if first.parent == NONE { 0 } else { first.slot as u32 },
+            start_node_depth: first.depth,
             parent: q.parent_link,
             children: [NONE; 8],
             subspace_cell: q.cell,
@@ -69,16 +74,25 @@ pub fn layout(tree: &Octree, page_size: u32) -> Layout {
             links[q.parent_link as usize].children[q.slot] = li;
         }
         let mut count = 0;
-        while let Some((old, depth, cell)) = q.nodes.pop_front() {
-            new_index[old as usize] = order.len() as u32;
-            order.push(old);
+        while let Some(n) = q.nodes.pop_front() {
+            let (node, key) = src.next(n.depth)?;
+            if let Some(k) = key {
+                let want = crate::util::morton::path_key(n.cell[0], n.cell[1], n.cell[2], n.depth);
+                if k != want {
+                    return Err(format!(
+                        "level {} is not in path-key order (found {k:#x}, expected {want:#x})",
+                        n.depth
+                    ));
+                }
+            }
+            let idx = next_index;
+            next_index = next_index.checked_add(1).ok_or("more than 2³² nodes")?;
+            emit(n.depth, node)?;
             count += 1;
-            let t = tree.traversal(old);
-            for slot in 0..8 {
-                let ch = t.children[slot];
-                if ch != NIL {
-                    parent_of[ch as usize] = (old, slot as u32);
-                    q.nodes.push_back((ch, depth + 1, child_cell(cell, slot)));
+            for slot in 0..8u8 {
+                if node.child_mask & (1 << slot) != 0 {
+                    let cell = child_cell(n.cell, slot as usize);
+                    q.nodes.push_back(Pending { depth: n.depth + 1, cell, parent: idx, slot });
                 }
             }
             fill += 1;
@@ -90,9 +104,9 @@ pub fn layout(tree: &Octree, page_size: u32) -> Layout {
         links[li as usize].node_count = count;
         if !q.nodes.is_empty() {
             // Overflow: split by octant of this queue's subspace node.
-            let mut kids: [VecDeque<(u32, u32, [u32; 3])>; 8] = Default::default();
+            let mut kids: [VecDeque<Pending>; 8] = Default::default();
             for node in q.nodes.drain(..) {
-                kids[octant_below(q.depth, node.1, node.2)].push_back(node);
+                kids[octant_below(q.depth, node.depth, node.cell)].push_back(node);
             }
             for slot in (0..8).rev() {
                 if !kids[slot].is_empty() {
@@ -107,6 +121,68 @@ pub fn layout(tree: &Octree, page_size: u32) -> Layout {
             }
         }
     }
-    debug_assert_eq!(order.len(), n);
-    Layout { order, links }
+    Ok(links)
+}
+
+/// The layout of an in-memory octree.
+pub struct Layout {
+    /// `order[new] = old` node index.
+    pub order: Vec<u32>,
+    pub links: Vec<SubspaceLink>,
+}
+
+/// An in-memory octree read level by level: a breadth-first walk visiting
+/// children by child index lists each level in path-key order, whatever order
+/// the tree's nodes are stored in.
+struct TreeLevels<'a> {
+    tree: &'a Octree,
+    levels: Vec<Vec<u32>>,
+    next: Vec<usize>,
+    order: Vec<u32>,
+}
+
+impl<'a> TreeLevels<'a> {
+    fn new(tree: &'a Octree) -> Self {
+        let mut levels = vec![vec![0u32]];
+        loop {
+            let below: Vec<u32> = levels
+                .last()
+                .unwrap()
+                .iter()
+                .flat_map(|&i| tree.traversal[i as usize].children.into_iter().filter(|&c| c != NIL))
+                .collect();
+            if below.is_empty() {
+                break;
+            }
+            levels.push(below);
+        }
+        let next = vec![0; levels.len()];
+        TreeLevels { tree, levels, next, order: Vec::with_capacity(tree.node_count()) }
+    }
+}
+
+impl LevelSource for TreeLevels<'_> {
+    fn next(&mut self, depth: u32) -> Result<(StorageNode, Option<u64>), String> {
+        let d = depth as usize;
+        let i = *self.levels[d].get(self.next[d]).ok_or("level exhausted")?;
+        self.next[d] += 1;
+        // The layout asks for each node once, in file order.
+        self.order.push(i);
+        Ok((self.tree.storage[i as usize], None))
+    }
+}
+
+/// An in-memory octree as per-level streams.
+pub fn tree_levels(tree: &Octree) -> impl LevelSource + '_ {
+    TreeLevels::new(tree)
+}
+
+/// Lays `tree` out in pages of `page_size` nodes.
+pub fn layout(tree: &Octree, page_size: u32) -> Layout {
+    if tree.node_count() == 0 {
+        return Layout { order: Vec::new(), links: Vec::new() };
+    }
+    let mut src = TreeLevels::new(tree);
+    let links = layout_stream(&mut src, page_size, |_, _| Ok(())).expect("an in-memory tree lays out");
+    Layout { order: src.order, links }
 }

@@ -660,9 +660,9 @@ mod tests {
         let mut bytes = std::fs::read(&p).unwrap();
         let f = SvoFile::open(&p).unwrap();
         let pages = f.header.page_count;
-        drop(f);
         // Flip a bit in the last page's nodes.
-        let last = bytes.len() - 5;
+        let last = (f.node_offset() + f.header.node_count * 16 - 5) as usize;
+        drop(f);
         bytes[last] ^= 0x20;
         std::fs::write(&p, &bytes).unwrap();
         let e = Store::open_full(&p).err().expect("a full load fails").to_string();

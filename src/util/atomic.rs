@@ -31,6 +31,18 @@ impl AtomicFile {
         self.writer.as_mut().expect("writer taken only by commit")
     }
 
+    /// Overwrites the start of the file with `bytes` (a header written last),
+    /// leaving the write position at the end.
+    pub fn rewrite_start(&mut self, bytes: &[u8]) -> io::Result<()> {
+        use std::io::{Seek, SeekFrom};
+        let w = self.writer();
+        let end = w.stream_position()?;
+        w.seek(SeekFrom::Start(0))?;
+        w.write_all(bytes)?;
+        w.seek(SeekFrom::Start(end))?;
+        Ok(())
+    }
+
     /// Flushes, syncs and renames the file into place.
     pub fn commit(mut self) -> io::Result<()> {
         let w = self.writer.take().expect("commit once");

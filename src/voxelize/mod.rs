@@ -194,18 +194,60 @@ fn voxelize_leaves_with(
     opts: &Options,
     stop: subdivide::Stop,
 ) -> Result<Vec<Voxel>, VoxelizeError> {
+    let mut out: Vec<Voxel> = Vec::new();
+    for_each_chunk_with(mesh, opts, stop, |_, _, voxels| {
+        out.extend_from_slice(voxels);
+        Ok::<(), std::convert::Infallible>(())
+    })
+    .map_err(|e| match e {
+        ChunkError::Voxelize(v) => v,
+        ChunkError::Sink(never) => match never {},
+    })?;
+    Ok(out)
+}
+
+/// Error of [`for_each_chunk`]: the voxelizer's, or the consumer's.
+#[derive(Debug)]
+pub enum ChunkError<E> {
+    Voxelize(VoxelizeError),
+    Sink(E),
+}
+
+/// The chunk depth the voxelizer splits space at: 8^depth spatial chunks.
+pub fn chunk_depth(levels: u32) -> u32 {
+    (levels / 3).min(2)
+}
+
+/// Voxelizes `mesh` one spatial chunk at a time, in path-key order, handing
+/// each chunk's sorted, unique leaf voxels (with the chunk's cell at
+/// [`chunk_depth`]) to `sink`; so that a consumer such as the file writer
+/// never needs every leaf at once.
+pub fn for_each_chunk<E>(
+    mesh: &Mesh,
+    opts: &Options,
+    sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
+) -> Result<(), ChunkError<E>> {
+    for_each_chunk_with(mesh, opts, subdivide::Stop::Thesis, sink)
+}
+
+fn for_each_chunk_with<E>(
+    mesh: &Mesh,
+    opts: &Options,
+    stop: subdivide::Stop,
+    mut sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
+) -> Result<(), ChunkError<E>> {
     if opts.levels == 0 || opts.levels > MAX_LEVELS {
-        return Err(VoxelizeError::Levels(opts.levels));
+        return Err(ChunkError::Voxelize(VoxelizeError::Levels(opts.levels)));
     }
     if mesh.triangles.is_empty() {
-        return Ok(Vec::new());
+        return Ok(());
     }
     let grid = Grid::new(mesh, opts.levels);
     let varying = mesh.has_varying_color();
     let normals: Vec<Vec3> = (0..mesh.triangles.len()).into_par_iter().map(|t| mesh.face_normal(t)).collect();
 
     // Spatial chunks, in path-key order.
-    let depth = (opts.levels / 3).min(2);
+    let depth = chunk_depth(opts.levels);
     let shift = opts.levels - depth;
     let side = 1u32 << depth;
     let mut chunks: Vec<(u64, [u32; 3])> = Vec::new();
@@ -252,6 +294,7 @@ fn voxelize_leaves_with(
 
     let mut out: Vec<Voxel> = Vec::new();
     for &(_, c) in &chunks {
+        out.clear();
         let tris = &bins[index_of(c)];
         if tris.is_empty() {
             continue;
@@ -283,9 +326,13 @@ fn voxelize_leaves_with(
         // (key, tri) order makes the float sums, and so the output, deterministic.
         recs.par_sort_unstable_by_key(|r| (r.key, r.tri));
         merge(&recs, &normals, &mut out);
+        drop(recs);
+        if !out.is_empty() {
+            sink(depth, c, &out).map_err(ChunkError::Sink)?;
+        }
     }
     bar.finish_and_clear();
-    Ok(out)
+    Ok(())
 }
 
 /// Reduces records sorted by (key, tri) into voxels appended to `out`.
