@@ -145,26 +145,33 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();
     eprintln!("loaded {} ({} triangles) in {load_s:.2} s", a.mesh.display(), mesh.triangles.len());
-    let (tree, build_s) = voxelize_mesh(&mesh, a.levels, a.method.into(), a.json)?;
-    drop(mesh);
-    let t_write = Instant::now();
-    let bytes = file::write(&tree, &a.output, a.page_size)?;
-    let write_s = t_write.elapsed().as_secs_f64();
+    // Straight to the file, a spatial chunk at a time: the hierarchy is never
+    // held in memory whole.
+    let t_build = Instant::now();
+    let opts = voxelize::Options { levels: a.levels, method: a.method.into(), progress: !a.json };
+    let built = crate::octree::incremental::voxelize_to_file(&mesh, &opts, &a.output, a.page_size)?;
+    let build_s = t_build.elapsed().as_secs_f64();
     let peak = crate::util::mem::peak_rss_bytes();
     eprintln!(
-        "wrote {} ({bytes} bytes) in {write_s:.2} s; nodes per level {:?}; peak memory {}",
+        "voxelized {} triangles at {} levels ({:?}) into {} in {build_s:.2} s: {} nodes, {} leaves, {} bytes; nodes per level {:?}; peak memory {}",
+        mesh.triangles.len(),
+        a.levels,
+        a.method,
         a.output.display(),
-        tree.nodes_per_level,
+        built.node_count(),
+        built.nodes_per_level.last().unwrap_or(&0),
+        built.disk_bytes,
+        built.nodes_per_level,
         peak.map(|b| format!("{:.0} MB", b as f64 / 1e6)).unwrap_or_else(|| "unknown".into())
     );
     if a.json {
         let j = serde_json::json!({
             "mesh": a.mesh, "output": a.output, "levels": a.levels,
-            "method": format!("{:?}", a.method).to_lowercase(),
-            "triangles": null, "load_s": load_s, "voxelize_s": build_s, "write_s": write_s,
-            "nodes": tree.node_count(), "leaves": tree.nodes_per_level.last(),
-            "nodes_per_level": tree.nodes_per_level, "disk_bytes": bytes,
-            "runtime_bytes": tree.runtime_bytes(), "peak_rss_bytes": peak,
+            "method": format!("{:?}", a.method).to_lowercase(), "page_size": a.page_size,
+            "triangles": mesh.triangles.len(), "load_s": load_s, "voxelize_s": build_s,
+            "nodes": built.node_count(), "leaves": built.nodes_per_level.last(),
+            "nodes_per_level": built.nodes_per_level, "disk_bytes": built.disk_bytes,
+            "runtime_bytes": built.runtime_bytes(), "peak_rss_bytes": peak,
         });
         println!("{j}");
     }

@@ -33,6 +33,27 @@ pub fn average(children: &[StorageNode]) -> ([u8; 3], [f32; 3]) {
     (color, normal)
 }
 
+/// The level above `below` (sorted by path key): each parent groups the children
+/// sharing `key >> 3`, with their average colour and normal and their child mask.
+pub fn parent_level(below: &[(u64, StorageNode)]) -> Vec<(u64, StorageNode)> {
+    let mut level = Vec::with_capacity(below.len() / 3 + 1);
+    let mut i = 0;
+    let mut group: Vec<StorageNode> = Vec::with_capacity(8);
+    while i < below.len() {
+        let parent = below[i].0 >> 3;
+        group.clear();
+        let mut mask = 0u8;
+        while i < below.len() && below[i].0 >> 3 == parent {
+            mask |= 1 << (below[i].0 & 7);
+            group.push(below[i].1);
+            i += 1;
+        }
+        let (color, normal) = average(&group);
+        level.push((parent, StorageNode { color, child_mask: mask, normal }));
+    }
+    level
+}
+
 /// Builds the octree from leaf voxels sorted by key, keys unique. Nodes come out
 /// breadth-first, each level sorted by path key, which puts every node's children
 /// next to each other in child-index order.
@@ -56,23 +77,8 @@ pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octre
             .collect(),
     );
     for _ in 0..levels {
-        let below = per_level.last().unwrap();
-        let mut level = Vec::with_capacity(below.len() / 3 + 1);
-        let mut i = 0;
-        let mut group: Vec<StorageNode> = Vec::with_capacity(8);
-        while i < below.len() {
-            let parent = below[i].0 >> 3;
-            group.clear();
-            let mut mask = 0u8;
-            while i < below.len() && below[i].0 >> 3 == parent {
-                mask |= 1 << (below[i].0 & 7);
-                group.push(below[i].1);
-                i += 1;
-            }
-            let (color, normal) = average(&group);
-            level.push((parent, StorageNode { color, child_mask: mask, normal }));
-        }
-        per_level.push(level);
+        let above = parent_level(per_level.last().unwrap());
+        per_level.push(above);
     }
     per_level.reverse();
     let nodes_per_level: Vec<u64> = per_level.iter().map(|l| l.len() as u64).collect();

@@ -4,9 +4,10 @@
 
 mod build;
 pub mod file;
+pub mod incremental;
 mod node;
 
-pub use build::{build_from_voxels, Voxel};
+pub use build::{build_from_voxels, parent_level, Voxel};
 pub use node::{NodeStore, RootCube, StorageNode, TraversalNode, NIL, NOT_RESIDENT};
 
 /// An octree held whole in memory, nodes in breadth-first order (root = 0), the

@@ -1,0 +1,206 @@
+//! Voxelizing straight into an `.svo` file, a spatial chunk at a time (thesis
+//! 5.1: "each mesh will be completely processed and written to disk before
+//! processing of the next one is started ... we only need to have the nodes for
+//! one [part] in memory at a time").
+//!
+//! The voxelizer hands out chunks in path-key order; each chunk's subtree is
+//! built bottom-up and its levels below the chunk depth are appended to one
+//! temporary file per level, which keeps every level in path-key order. The
+//! few levels above are built from the chunk roots. The SubspaceLink layout
+//! then reads each level front to back ([`crate::store::layout::LevelSource`])
+//! while node pages stream into the output. Peak memory is one chunk's subtree
+//! plus the layout's queues, not the hierarchy.
+
+use super::file::{self, FileError};
+use super::{parent_level, RootCube, StorageNode};
+use crate::mesh::Mesh;
+use crate::store::layout::LevelSource;
+use crate::voxelize::{self, ChunkError, VoxelizeError};
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+/// What [`voxelize_to_file`] built.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub root: RootCube,
+    pub levels: u32,
+    pub nodes_per_level: Vec<u64>,
+    pub disk_bytes: u64,
+}
+
+impl Built {
+    pub fn node_count(&self) -> u64 {
+        self.nodes_per_level.iter().sum()
+    }
+    /// Bytes the octree occupies when fully loaded (storage + traversal data).
+    pub fn runtime_bytes(&self) -> u64 {
+        self.node_count() * crate::store::pages::page_bytes(1)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Voxelize(#[from] VoxelizeError),
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("{0}: voxelization produced no voxels")]
+    Empty(String),
+}
+
+/// One spilled node: its path key and storage data.
+const RECORD: usize = 8 + std::mem::size_of::<StorageNode>();
+
+/// Temporary per-level files, removed however the build ends.
+struct Spill {
+    paths: Vec<PathBuf>,
+}
+
+impl Drop for Spill {
+    fn drop(&mut self) {
+        for p in &self.paths {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// The levels above the chunk depth in memory, those below it in spill files.
+struct Levels {
+    top: Vec<Vec<(u64, StorageNode)>>,
+    next_top: Vec<usize>,
+    readers: Vec<Option<BufReader<File>>>,
+}
+
+impl LevelSource for Levels {
+    fn next(&mut self, depth: u32) -> Result<(StorageNode, Option<u64>), String> {
+        let d = depth as usize;
+        if d < self.top.len() {
+            let (key, node) =
+                *self.top[d].get(self.next_top[d]).ok_or_else(|| format!("level {d} ran out"))?;
+            self.next_top[d] += 1;
+            return Ok((node, Some(key)));
+        }
+        let r = self.readers.get_mut(d).and_then(Option::as_mut).ok_or_else(|| format!("no level {d}"))?;
+        let mut rec = [0u8; RECORD];
+        r.read_exact(&mut rec).map_err(|e| format!("reading spilled level {d}: {e}"))?;
+        let key = u64::from_le_bytes(rec[..8].try_into().unwrap());
+        Ok((bytemuck::pod_read_unaligned(&rec[8..]), Some(key)))
+    }
+}
+
+/// Voxelizes `mesh` into the `.svo` file `path` (written atomically) without
+/// holding the hierarchy in memory.
+pub fn voxelize_to_file(
+    mesh: &Mesh,
+    opts: &voxelize::Options,
+    path: &Path,
+    page_size: u32,
+) -> Result<Built, BuildError> {
+    let levels = opts.levels;
+    if levels == 0 || levels > voxelize::MAX_LEVELS {
+        return Err(VoxelizeError::Levels(levels).into());
+    }
+    let io =
+        |e: std::io::Error| FileError { path: path.to_path_buf(), message: format!("cannot write: {e}") };
+    let c = voxelize::chunk_depth(levels) as usize;
+    let l = levels as usize;
+    let spill_path = |d: usize| {
+        let mut name = std::ffi::OsString::from(".");
+        name.push(path.file_name().unwrap_or_default());
+        name.push(format!(".level{d}.{}.tmp", std::process::id()));
+        path.with_file_name(name)
+    };
+    let spill = Spill { paths: (c + 1..=l).map(spill_path).collect() };
+    let mut writers: Vec<Option<BufWriter<File>>> = (0..=l)
+        .map(|d| {
+            (d > c)
+                .then(|| File::create(spill_path(d)).map(|f| BufWriter::with_capacity(1 << 20, f)))
+                .transpose()
+        })
+        .collect::<std::io::Result<_>>()
+        .map_err(io)?;
+    let mut counts = vec![0u64; l + 1];
+    let mut chunk_roots: Vec<(u64, StorageNode)> = Vec::new();
+    let mut bytes = Vec::new();
+    voxelize::for_each_chunk(mesh, opts, |_, _, voxels| -> std::io::Result<()> {
+        let mut level: Vec<(u64, StorageNode)> = voxels
+            .iter()
+            .map(|v| (v.key, StorageNode { color: v.color, child_mask: 0, normal: v.normal }))
+            .collect();
+        for d in (c + 1..=l).rev() {
+            counts[d] += level.len() as u64;
+            bytes.clear();
+            for (key, node) in &level {
+                bytes.extend_from_slice(&key.to_le_bytes());
+                bytes.extend_from_slice(bytemuck::bytes_of(node));
+            }
+            writers[d].as_mut().expect("spill writer").write_all(&bytes)?;
+            level = parent_level(&level);
+        }
+        debug_assert_eq!(level.len(), 1, "a chunk has one root");
+        chunk_roots.extend(level);
+        Ok(())
+    })
+    .map_err(|e| match e {
+        ChunkError::Voxelize(v) => BuildError::Voxelize(v),
+        ChunkError::Sink(e) => BuildError::File(io(e)),
+    })?;
+    if chunk_roots.is_empty() {
+        return Err(BuildError::Empty(mesh.source.clone()));
+    }
+    let mut readers: Vec<Option<BufReader<File>>> = Vec::with_capacity(l + 1);
+    for (d, w) in writers.into_iter().enumerate() {
+        readers.push(match w {
+            Some(mut w) => {
+                w.flush().map_err(io)?;
+                drop(w);
+                Some(BufReader::with_capacity(1 << 20, File::open(spill_path(d)).map_err(io)?))
+            }
+            None => None,
+        });
+    }
+    // The levels above the chunks, from the chunk roots.
+    let mut top = vec![chunk_roots];
+    for _ in 0..c {
+        let above = parent_level(top.last().unwrap());
+        top.push(above);
+    }
+    top.reverse();
+    for (d, level) in top.iter().enumerate() {
+        counts[d] = level.len() as u64;
+    }
+    let mut src = Levels { next_top: vec![0; top.len()], top, readers };
+    let root = mesh.root_cube();
+    let disk_bytes = file::write_levels(&mut src, root, levels, &counts, path, page_size)?;
+    drop(spill);
+    Ok(Built { root, levels, nodes_per_level: counts, disk_bytes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Mesh;
+    use crate::voxelize::{Method, Options};
+
+    #[test]
+    fn the_incremental_file_equals_the_in_memory_one() {
+        let mesh = Mesh::bundled();
+        let dir = tempfile::tempdir().unwrap();
+        for (levels, method, ps) in
+            [(7u32, Method::Conservative, 256u32), (6, Method::Subdivide, 64), (2, Method::Conservative, 8)]
+        {
+            let opts = Options { levels, method, progress: false };
+            let (a, b) = (dir.path().join("a.svo"), dir.path().join("b.svo"));
+            let built = voxelize_to_file(&mesh, &opts, &a, ps).unwrap();
+            let tree = voxelize::voxelize(&mesh, &opts).unwrap();
+            file::write(&tree, &b, ps).unwrap();
+            assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{levels} levels");
+            assert_eq!(built.nodes_per_level, tree.nodes_per_level);
+            assert_eq!(built.disk_bytes, std::fs::metadata(&a).unwrap().len());
+            let names: Vec<_> =
+                std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+            assert_eq!(names.len(), 2, "spill files removed: {names:?}");
+        }
+    }
+}
