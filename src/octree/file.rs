@@ -14,15 +14,17 @@
 //!                                      crc u32, reserved u32 }
 //! ```
 //!
-//! Sections, each with a CRC-32: the node count per level; the SubspaceLink
-//! array (thesis 3.2.2, depth-first); one CRC-32 per node page; and the node
-//! array itself, 16-byte [`StorageNode`]s in pages of `page_size` nodes, each page
-//! covered by its own CRC so that a streaming reader checks just what it reads.
-//! Only storage data is stored: traversal data is rebuilt on load (thesis 3.1,
-//! 3.2.3). The node section's `layout` says how nodes are ordered (1: the
-//! SubspaceLink layout). Readers skip section kinds they do not know, so later
-//! versions can add sections without breaking the frame. Files are written
-//! under a temporary name and renamed into place.
+//! Sections, in file order: the node array (16-byte [`StorageNode`]s in pages
+//! of `page_size` nodes, laid out as thesis 3.2.2 describes; each page has its
+//! own CRC-32 so a streaming reader checks just what it reads), the
+//! SubspaceLink array (depth-first), the page CRC table and the node count per
+//! level, each of the last three with its own CRC-32. Nodes come first so that
+//! a writer can stream pages as the layout produces them and write the header
+//! last. Only storage data is stored: traversal data is rebuilt on load (thesis
+//! 3.1, 3.2.3). The node section's `layout` says how nodes are ordered (1: the
+//! SubspaceLink layout). Readers find sections through the table and skip kinds
+//! they do not know, so later versions can add sections without breaking the
+//! frame. Files are written under a temporary name and renamed into place.
 
 use super::{Octree, RootCube, StorageNode};
 use crate::store::layout::LevelSource;
