@@ -125,7 +125,7 @@ impl Algo {
     }
     /// The fastest traversal, the default: the literal packet traversal beat
     /// the scalar one in every side-by-side run on the dragon and was ahead of
-    /// `packet-fast` in the baseline (SSE2) build (PACKET_NOTES.md).
+    /// `packet-fast` in the baseline (SSE2) build (see the README).
     pub fn fastest() -> Algo {
         Algo::Packet
     }

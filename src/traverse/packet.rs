@@ -129,71 +129,113 @@ impl Segments {
     }
 }
 
-impl Traversal for Packet {
-    const NAME: &'static str = "packet";
-
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
-        store: &S,
-        rays: &RayPacket,
-        stop_depth: u32,
-        counters: &mut C,
-    ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
-        if store.is_empty() {
-            return out;
+/// Both packet traversals: everything but regrouping is shared, so they cannot
+/// drift apart; `FAST` picks how groups of rays with one traversal order are found.
+#[inline(always)]
+fn trace_packet<const FAST: bool, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let mut out = [Hit::MISS; 8];
+    if store.is_empty() {
+        return out;
+    }
+    let seg = Segments::new(store, rays);
+    let mut s = seg.hit_root;
+    if s == 0 {
+        return out;
+    }
+    let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
+    stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+    let [ax, ay, az] = seg.a;
+    let [dx, dy, dz] = seg.d;
+    let [ix, iy, iz] = seg.inv;
+    let fmax = f32x8::splat(f32::MAX);
+    while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
+        let mut r = r & s;
+        if r == 0 {
+            continue;
         }
-        let seg = Segments::new(store, rays);
-        let mut s = seg.hit_root;
-        if s == 0 {
-            return out;
-        }
-        let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-        stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
-        let [ax, ay, az] = seg.a;
-        let [dx, dy, dz] = seg.d;
-        let [ix, iy, iz] = seg.inv;
-        let fmax = f32x8::splat(f32::MAX);
-        while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
-            let mut r = r & s;
-            if r == 0 {
-                continue;
+        counters.visit(r);
+        let tn = store.traversal(node);
+        if depth >= stop_depth || tn.is_leaf() {
+            seg.record(&mut out, node, tin, r);
+            s ^= r;
+            if s == 0 {
+                break;
             }
-            counters.visit(r);
-            let tn = store.traversal(node);
-            if depth >= stop_depth || tn.is_leaf() {
-                seg.record(&mut out, node, tin, r);
-                s ^= r;
-                if s == 0 {
-                    break;
+            continue;
+        }
+        let [px, py, pz] = tn.planes.map(f32x8::splat);
+        let (pin_x, pin_y, pin_z) = (ax + tin * dx, ay + tin * dy, az + tin * dz);
+        let (pout_x, pout_y, pout_z) = (ax + tout * dx, ay + tout * dy, az + tout * dz);
+        // VEC-SIGN-MASK: bit set = below the plane.
+        let (lin_x, lin_y, lin_z) = (pin_x.simd_lt(px), pin_y.simd_lt(py), pin_z.simd_lt(pz));
+        let (lout_x, lout_y, lout_z) = (pout_x.simd_lt(px), pout_y.simd_lt(py), pout_z.simd_lt(pz));
+        let p = [bits(lin_x), bits(lin_y), bits(lin_z), bits(lout_x), bits(lout_y), bits(lout_z)];
+        // VEC-LINE-PLANE-INTERSECT under the write masks I = P_in ⊕ P_out.
+        let cross = |m: f32x8, plane: f32x8, a: f32x8, inv: f32x8| {
+            m.select(vmin(vmax((plane - a) * inv, tin), tout), fmax)
+        };
+        let tx = cross(lin_x ^ lout_x, px, ax, ix);
+        let ty = cross(lin_y ^ lout_y, py, ay, iy);
+        let tz = cross(lin_z ^ lout_z, pz, az, iz);
+        // COMPARE-RAYS; later writes win, the scalar's tie rule.
+        let tmin = vmin(vmin(tx, ty), tz);
+        let tmax = vmax(vmax(tx, ty), tz);
+        let tmid = vmax(vmin(tx, ty), vmin(vmax(tx, ty), tz));
+        let ts = [tin, tmin, tmid, tmax, tout];
+        let bit = |m: u8, i: u32, shift: u32| (((m >> i) & 1) as usize) << shift;
+        let mut first = true;
+        if FAST {
+            // P_first / P_last as which compare-equal fired: lanes with equal
+            // (first_1, first_2) have equal P_first (later writes win: 1 over 2
+            // over 4), likewise P_last; so ten bitfields decide a group.
+            let (min_y, min_z) = (bits(tmin.simd_eq(ty)), bits(tmin.simd_eq(tz)));
+            let (max_y, max_x) = (bits(tmax.simd_eq(ty)), bits(tmax.simd_eq(tx)));
+            let (first_1, first_2) = (min_z, min_y & !min_z);
+            let (last_4, last_2) = (max_x, max_y & !max_x);
+            let key = [p[0], p[1], p[2], p[3], p[4], p[5], first_1, first_2, last_4, last_2];
+            while r != 0 {
+                let i = r.trailing_zeros();
+                // A lane differs from lane i where any key bitfield differs.
+                let mut differ = 0u8;
+                for &k in &key {
+                    differ |= k ^ 0u8.wrapping_sub((k >> i) & 1);
                 }
-                continue;
+                let q = r & !differ;
+                r ^= q;
+                if !std::mem::replace(&mut first, false) {
+                    counters.split();
+                }
+                let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
+                let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
+                let pf = if bit(first_1, i, 0) != 0 {
+                    1
+                } else if bit(first_2, i, 0) != 0 {
+                    2
+                } else {
+                    4
+                };
+                let pl = if bit(last_4, i, 0) != 0 {
+                    4
+                } else if bit(last_2, i, 0) != 0 {
+                    2
+                } else {
+                    1
+                };
+                push_children(&mut stack, tn, node, depth, ma, mb, pf, pl, &ts, q);
             }
-            let [px, py, pz] = tn.planes.map(f32x8::splat);
-            let (pin_x, pin_y, pin_z) = (ax + tin * dx, ay + tin * dy, az + tin * dz);
-            let (pout_x, pout_y, pout_z) = (ax + tout * dx, ay + tout * dy, az + tout * dz);
-            // VEC-SIGN-MASK: bit set = below the plane.
-            let (lin_x, lin_y, lin_z) = (pin_x.simd_lt(px), pin_y.simd_lt(py), pin_z.simd_lt(pz));
-            let (lout_x, lout_y, lout_z) = (pout_x.simd_lt(px), pout_y.simd_lt(py), pout_z.simd_lt(pz));
-            let p = [bits(lin_x), bits(lin_y), bits(lin_z), bits(lout_x), bits(lout_y), bits(lout_z)];
-            // VEC-LINE-PLANE-INTERSECT under the write masks I = P_in ⊕ P_out.
-            let cross = |m: f32x8, plane: f32x8, a: f32x8, inv: f32x8| {
-                m.select(vmin(vmax((plane - a) * inv, tin), tout), fmax)
-            };
-            let tx = cross(lin_x ^ lout_x, px, ax, ix);
-            let ty = cross(lin_y ^ lout_y, py, ay, iy);
-            let tz = cross(lin_z ^ lout_z, pz, az, iz);
-            // COMPARE-RAYS; later writes win, the scalar's tie rule.
-            let tmin = vmin(vmin(tx, ty), tz);
-            let tmax = vmax(vmax(tx, ty), tz);
-            let tmid = vmax(vmin(tx, ty), vmin(vmax(tx, ty), tz));
+        } else {
             let mut pfirst = i32x8::splat(4);
             pfirst = as_i(tmin.simd_eq(ty)).select(i32x8::splat(2), pfirst);
             pfirst = as_i(tmin.simd_eq(tz)).select(i32x8::splat(1), pfirst);
             let mut plast = i32x8::splat(1);
             plast = as_i(tmax.simd_eq(ty)).select(i32x8::splat(2), plast);
             plast = as_i(tmax.simd_eq(tx)).select(i32x8::splat(4), plast);
-            let ts = [tin, tmin, tmid, tmax, tout];
-            let mut first = true;
+            // Bitscan regrouping: lane i and every lane with its P1…P6, P_first, P_last.
             while r != 0 {
                 let i = r.trailing_zeros();
                 let mut q = r;
@@ -203,22 +245,33 @@ impl Traversal for Packet {
                 let (pf, pl) = (lane_i(pfirst, i), lane_i(plast, i));
                 q &= bits_i(pfirst.simd_eq(i32x8::splat(pf))) & bits_i(plast.simd_eq(i32x8::splat(pl)));
                 r ^= q;
-                if !first {
+                if !std::mem::replace(&mut first, false) {
                     counters.split();
                 }
-                first = false;
-                let bit = |m: u8, shift: u32| (((m >> i) & 1) as usize) << shift;
-                let ma = bit(p[0], 2) | bit(p[1], 1) | bit(p[2], 0);
-                let mb = bit(p[3], 2) | bit(p[4], 1) | bit(p[5], 0);
+                let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
+                let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
                 push_children(&mut stack, tn, node, depth, ma, mb, pf as usize, pl as usize, &ts, q);
             }
         }
-        out
+    }
+    out
+}
+
+impl Traversal for Packet {
+    const NAME: &'static str = "packet";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        trace_packet::<false, S, C>(store, rays, stop_depth, counters)
     }
 }
 
 /// The same traversal with cheaper bookkeeping, found by profiling the literal
-/// one (see PACKET_NOTES.md): P_first and P_last stay bitfields (which of the
+/// one: P_first and P_last stay bitfields (which of the
 /// compare-equal masks fired) instead of integer vectors, so regrouping is pure
 /// scalar bit arithmetic with no lane extraction or broadcast, and a group is
 /// found with one branch-free pass over ten bitfields. The rays, entries, order
@@ -234,104 +287,7 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
-        if store.is_empty() {
-            return out;
-        }
-        let seg = Segments::new(store, rays);
-        let mut s = seg.hit_root;
-        if s == 0 {
-            return out;
-        }
-        let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-        stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
-        let [ax, ay, az] = seg.a;
-        let [dx, dy, dz] = seg.d;
-        let [ix, iy, iz] = seg.inv;
-        let fmax = f32x8::splat(f32::MAX);
-        while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
-            let mut r = r & s;
-            if r == 0 {
-                continue;
-            }
-            counters.visit(r);
-            let tn = store.traversal(node);
-            if depth >= stop_depth || tn.is_leaf() {
-                seg.record(&mut out, node, tin, r);
-                s ^= r;
-                if s == 0 {
-                    break;
-                }
-                continue;
-            }
-            let [px, py, pz] = tn.planes.map(f32x8::splat);
-            let (lin_x, lin_y, lin_z) =
-                ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
-            let (lout_x, lout_y, lout_z) =
-                ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
-            let cross = |m: f32x8, plane: f32x8, a: f32x8, inv: f32x8| {
-                m.select(vmin(vmax((plane - a) * inv, tin), tout), fmax)
-            };
-            let tx = cross(lin_x ^ lout_x, px, ax, ix);
-            let ty = cross(lin_y ^ lout_y, py, ay, iy);
-            let tz = cross(lin_z ^ lout_z, pz, az, iz);
-            let tmin = vmin(vmin(tx, ty), tz);
-            let tmax = vmax(vmax(tx, ty), tz);
-            let tmid = vmax(vmin(tx, ty), vmin(vmax(tx, ty), tz));
-            let (min_y, min_z) = (bits(tmin.simd_eq(ty)), bits(tmin.simd_eq(tz)));
-            let (max_y, max_x) = (bits(tmax.simd_eq(ty)), bits(tmax.simd_eq(tx)));
-            // Lanes with equal (first_1, first_2) have equal P_first (later
-            // writes win: 1 over 2 over 4), likewise P_last.
-            let (first_1, first_2) = (min_z, min_y & !min_z);
-            let (last_4, last_2) = (max_x, max_y & !max_x);
-            let key = [
-                bits(lin_x),
-                bits(lin_y),
-                bits(lin_z),
-                bits(lout_x),
-                bits(lout_y),
-                bits(lout_z),
-                first_1,
-                first_2,
-                last_4,
-                last_2,
-            ];
-            let ts = [tin, tmin, tmid, tmax, tout];
-            let mut first = true;
-            while r != 0 {
-                let i = r.trailing_zeros();
-                // A lane differs from lane i where any key bitfield differs.
-                let mut differ = 0u8;
-                for &k in &key {
-                    differ |= k ^ 0u8.wrapping_sub((k >> i) & 1);
-                }
-                let q = r & !differ;
-                r ^= q;
-                if !first {
-                    counters.split();
-                }
-                first = false;
-                let bit = |m: u8, shift: u32| (((m >> i) & 1) as usize) << shift;
-                let ma = bit(key[0], 2) | bit(key[1], 1) | bit(key[2], 0);
-                let mb = bit(key[3], 2) | bit(key[4], 1) | bit(key[5], 0);
-                let pf = if bit(first_1, 0) != 0 {
-                    1
-                } else if bit(first_2, 0) != 0 {
-                    2
-                } else {
-                    4
-                };
-                let pl = if bit(last_4, 0) != 0 {
-                    4
-                } else if bit(last_2, 0) != 0 {
-                    2
-                } else {
-                    1
-                };
-                push_children(&mut stack, tn, node, depth, ma, mb, pf, pl, &ts, q);
-            }
-        }
-        out
+        trace_packet::<true, S, C>(store, rays, stop_depth, counters)
     }
 }
 
