@@ -364,35 +364,6 @@ impl Lcg {
     }
 }
 
-/// Independent reference: Sutherland–Hodgman clipping of the triangle by the
-/// closed cube [c − half, c + half].
-fn clip_overlap(c: DVec3, half: f64, tri: &[DVec3; 3]) -> bool {
-    let mut poly: Vec<DVec3> = tri.to_vec();
-    for k in 0..3 {
-        for sign in [1.0, -1.0] {
-            let f = |p: DVec3| half - sign * (p[k] - c[k]);
-            let mut out = Vec::new();
-            for i in 0..poly.len() {
-                let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
-                let (fp, fq) = (f(p), f(q));
-                if fp >= 0.0 {
-                    out.push(p);
-                }
-                if (fp >= 0.0) != (fq >= 0.0) {
-                    let mut x = p + (q - p) * (fp / (fp - fq));
-                    x[k] = c[k] + sign * half;
-                    out.push(x);
-                }
-            }
-            poly = out;
-            if poly.is_empty() {
-                return false;
-            }
-        }
-    }
-    true
-}
-
 #[test]
 fn conservative_matches_brute_force_and_sampling() {
     let mut rng = Lcg(3);
@@ -416,8 +387,10 @@ fn conservative_matches_brute_force_and_sampling() {
             for y in 0..16u32 {
                 for z in 0..16u32 {
                     let c = DVec3::new(x as f64, y as f64, z as f64) + 0.5;
-                    let near = g.iter().any(|t| clip_overlap(c, 0.5 + 1e-6, t));
-                    let inside = g.iter().any(|t| clip_overlap(c, 0.5 - 1e-6, t));
+                    let near =
+                        g.iter().any(|t| svocast::voxelize::testing::overlap_by_clipping(c, 0.5 + 1e-6, t));
+                    let inside =
+                        g.iter().any(|t| svocast::voxelize::testing::overlap_by_clipping(c, 0.5 - 1e-6, t));
                     let has = got.contains(&[x, y, z]);
                     assert!(!inside || has, "missing {x},{y},{z} case {case}");
                     assert!(near || !has, "extra {x},{y},{z} case {case}");
