@@ -353,35 +353,30 @@ fn draw_chart(path: &Path, records: &[Record], threads: usize, cpu: &str) -> Res
         for (ai, algo) in algos.iter().enumerate() {
             let (r, g, b) = BAR_COLORS[ai % BAR_COLORS.len()];
             let color = RGBColor(r, g, b);
-            let bars: Vec<_> = records
+            // Each of this traversal's records, placed in its (model, resolution) group.
+            let placed: Vec<(f64, f64)> = records
                 .iter()
                 .filter(|rec| rec.algo == *algo)
                 .filter_map(|rec| {
                     let gi = groups
                         .iter()
                         .position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
-                    let x0 = gi as f64 + 0.1 + ai as f64 * bw;
-                    Some(Rectangle::new([(x0, 0.0), (x0 + bw * 0.95, rec.mrays_per_s)], color.filled()))
+                    Some((gi as f64 + 0.1 + ai as f64 * bw, rec.mrays_per_s))
                 })
                 .collect();
+            let bars = placed
+                .iter()
+                .map(|&(x0, v)| Rectangle::new([(x0, 0.0), (x0 + bw * 0.95, v)], color.filled()));
             chart
                 .draw_series(bars)
                 .map_err(e)?
                 .label(*algo)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled()));
-            let values: Vec<_> = records
-                .iter()
-                .filter(|rec| rec.algo == *algo)
-                .filter_map(|rec| {
-                    let gi = groups
-                        .iter()
-                        .position(|g| (&g.0, g.1, g.2) == (&rec.model, rec.width, rec.height))?;
-                    let x = gi as f64 + 0.1 + (ai as f64 + 0.5) * bw;
-                    let style =
-                        ("sans-serif", 13).into_text_style(&root).pos(Pos::new(HPos::Center, VPos::Bottom));
-                    Some(Text::new(format!("{:.1}", rec.mrays_per_s), (x, rec.mrays_per_s), style))
-                })
-                .collect();
+            let values = placed.iter().map(|&(x0, v)| {
+                let style =
+                    ("sans-serif", 13).into_text_style(&root).pos(Pos::new(HPos::Center, VPos::Bottom));
+                Text::new(format!("{v:.1}"), (x0 + 0.5 * bw, v), style)
+            });
             chart.draw_series(values).map_err(e)?;
         }
         chart
