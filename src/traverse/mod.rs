@@ -11,6 +11,7 @@
 
 pub mod esvo;
 pub mod packet;
+pub mod packet_fast;
 pub mod reference;
 pub mod scalar;
 mod simd;
@@ -117,7 +118,7 @@ impl Algo {
             Algo::Scalar => scalar::Scalar::NAME,
             Algo::Esvo => esvo::Esvo::NAME,
             Algo::Packet => packet::Packet::NAME,
-            Algo::PacketFast => packet::PacketFast::NAME,
+            Algo::PacketFast => packet_fast::PacketFast::NAME,
         }
     }
     pub fn from_name(name: &str) -> Option<Algo> {
@@ -137,7 +138,7 @@ impl Algo {
             Algo::Scalar => v.visit::<scalar::Scalar>(),
             Algo::Esvo => v.visit::<esvo::Esvo>(),
             Algo::Packet => v.visit::<packet::Packet>(),
-            Algo::PacketFast => v.visit::<packet::PacketFast>(),
+            Algo::PacketFast => v.visit::<packet_fast::PacketFast>(),
         }
     }
 }

@@ -129,20 +129,16 @@ impl Segments {
     }
 }
 
-/// Both packet traversals: everything but regrouping is shared, so they cannot
-/// drift apart; `FAST` picks how groups of rays with one traversal order are found.
+/// The traversal loop, from the packet's segments (the faster variant falls back
+/// to it for packets whose rays move both ways along an axis).
 #[inline(always)]
-fn trace_packet<const FAST: bool, S: NodeStore + ?Sized, C: Counters>(
+pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
     store: &S,
-    rays: &RayPacket,
+    seg: &Segments,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
     let mut out = [Hit::MISS; 8];
-    if store.is_empty() {
-        return out;
-    }
-    let seg = Segments::new(store, rays);
     let mut s = seg.hit_root;
     if s == 0 {
         return out;
@@ -189,69 +185,28 @@ fn trace_packet<const FAST: bool, S: NodeStore + ?Sized, C: Counters>(
         let ts = [tin, tmin, tmid, tmax, tout];
         let bit = |m: u8, i: u32, shift: u32| (((m >> i) & 1) as usize) << shift;
         let mut first = true;
-        if FAST {
-            // P_first / P_last as which compare-equal fired: lanes with equal
-            // (first_1, first_2) have equal P_first (later writes win: 1 over 2
-            // over 4), likewise P_last; so ten bitfields decide a group.
-            let (min_y, min_z) = (bits(tmin.simd_eq(ty)), bits(tmin.simd_eq(tz)));
-            let (max_y, max_x) = (bits(tmax.simd_eq(ty)), bits(tmax.simd_eq(tx)));
-            let (first_1, first_2) = (min_z, min_y & !min_z);
-            let (last_4, last_2) = (max_x, max_y & !max_x);
-            let key = [p[0], p[1], p[2], p[3], p[4], p[5], first_1, first_2, last_4, last_2];
-            while r != 0 {
-                let i = r.trailing_zeros();
-                // A lane differs from lane i where any key bitfield differs.
-                let mut differ = 0u8;
-                for &k in &key {
-                    differ |= k ^ 0u8.wrapping_sub((k >> i) & 1);
-                }
-                let q = r & !differ;
-                r ^= q;
-                if !std::mem::replace(&mut first, false) {
-                    counters.split();
-                }
-                let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
-                let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
-                let pf = if bit(first_1, i, 0) != 0 {
-                    1
-                } else if bit(first_2, i, 0) != 0 {
-                    2
-                } else {
-                    4
-                };
-                let pl = if bit(last_4, i, 0) != 0 {
-                    4
-                } else if bit(last_2, i, 0) != 0 {
-                    2
-                } else {
-                    1
-                };
-                push_children(&mut stack, tn, node, depth, ma, mb, pf, pl, &ts, q);
+        let mut pfirst = i32x8::splat(4);
+        pfirst = as_i(tmin.simd_eq(ty)).select(i32x8::splat(2), pfirst);
+        pfirst = as_i(tmin.simd_eq(tz)).select(i32x8::splat(1), pfirst);
+        let mut plast = i32x8::splat(1);
+        plast = as_i(tmax.simd_eq(ty)).select(i32x8::splat(2), plast);
+        plast = as_i(tmax.simd_eq(tx)).select(i32x8::splat(4), plast);
+        // Bitscan regrouping: lane i and every lane with its P1…P6, P_first, P_last.
+        while r != 0 {
+            let i = r.trailing_zeros();
+            let mut q = r;
+            for &pk in &p {
+                q &= if pk >> i & 1 != 0 { pk } else { !pk };
             }
-        } else {
-            let mut pfirst = i32x8::splat(4);
-            pfirst = as_i(tmin.simd_eq(ty)).select(i32x8::splat(2), pfirst);
-            pfirst = as_i(tmin.simd_eq(tz)).select(i32x8::splat(1), pfirst);
-            let mut plast = i32x8::splat(1);
-            plast = as_i(tmax.simd_eq(ty)).select(i32x8::splat(2), plast);
-            plast = as_i(tmax.simd_eq(tx)).select(i32x8::splat(4), plast);
-            // Bitscan regrouping: lane i and every lane with its P1…P6, P_first, P_last.
-            while r != 0 {
-                let i = r.trailing_zeros();
-                let mut q = r;
-                for &pk in &p {
-                    q &= if pk >> i & 1 != 0 { pk } else { !pk };
-                }
-                let (pf, pl) = (lane_i(pfirst, i), lane_i(plast, i));
-                q &= bits_i(pfirst.simd_eq(i32x8::splat(pf))) & bits_i(plast.simd_eq(i32x8::splat(pl)));
-                r ^= q;
-                if !std::mem::replace(&mut first, false) {
-                    counters.split();
-                }
-                let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
-                let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
-                push_children(&mut stack, tn, node, depth, ma, mb, pf as usize, pl as usize, &ts, q);
+            let (pf, pl) = (lane_i(pfirst, i), lane_i(plast, i));
+            q &= bits_i(pfirst.simd_eq(i32x8::splat(pf))) & bits_i(plast.simd_eq(i32x8::splat(pl)));
+            r ^= q;
+            if !std::mem::replace(&mut first, false) {
+                counters.split();
             }
+            let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
+            let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
+            push_children(&mut stack, tn, node, depth, ma, mb, pf as usize, pl as usize, &ts, q);
         }
     }
     out
@@ -266,28 +221,10 @@ impl Traversal for Packet {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        trace_packet::<false, S, C>(store, rays, stop_depth, counters)
-    }
-}
-
-/// The same traversal with cheaper bookkeeping, found by profiling the literal
-/// one: P_first and P_last stay bitfields (which of the
-/// compare-equal masks fired) instead of integer vectors, so regrouping is pure
-/// scalar bit arithmetic with no lane extraction or broadcast, and a group is
-/// found with one branch-free pass over ten bitfields. The rays, entries, order
-/// and arithmetic are the literal traversal's, so the results are too.
-pub struct PacketFast;
-
-impl Traversal for PacketFast {
-    const NAME: &'static str = "packet-fast";
-
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
-        store: &S,
-        rays: &RayPacket,
-        stop_depth: u32,
-        counters: &mut C,
-    ) -> [Hit; 8] {
-        trace_packet::<true, S, C>(store, rays, stop_depth, counters)
+        if store.is_empty() {
+            return [Hit::MISS; 8];
+        }
+        trace_literal(store, &Segments::new(store, rays), stop_depth, counters)
     }
 }
 
@@ -341,9 +278,10 @@ pub(crate) fn push_children(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::octree::{Octree, RootCube};
+    use crate::traverse::packet_fast::PacketFast;
     use crate::traverse::scalar::Scalar;
     use crate::traverse::testing::*;
     use crate::traverse::LaneCounters;
@@ -460,7 +398,7 @@ mod tests {
         RayPacket { origin, dirs, valid }
     }
 
-    fn random_root(rng: &mut Rng) -> RootCube {
+    pub(crate) fn random_root(rng: &mut Rng) -> RootCube {
         RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 0.5 + 3.0 * rng.f32() }
     }
 

@@ -39,11 +39,19 @@ pub fn as_i(mask: f32x8) -> i32x8 {
 
 /// Expands an 8-bit lane mask to a vector mask (all ones in the lanes whose bit
 /// is set), for write masks given as bitfields.
-#[allow(dead_code)]
 #[inline(always)]
 pub fn mask_of(bits: u8) -> f32x8 {
     const LANE_BITS: i32x8 = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
     bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
+}
+
+/// Both selections between `a` and `b` under `mask`: (mask ? a : b, mask ? b : a),
+/// in four bitwise operations where two selects would take six without
+/// SSE4.1's blend.
+#[inline(always)]
+pub fn swap_select(mask: f32x8, a: f32x8, b: f32x8) -> (f32x8, f32x8) {
+    let s = (a ^ b) & mask;
+    (b ^ s, a ^ s)
 }
 
 /// Lane-wise min and max. The traversals never feed them NaN in a lane whose

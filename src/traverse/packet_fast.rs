@@ -1,0 +1,360 @@
+//! A faster packet traversal than the thesis's (section 2.2, appendix A.1.3–A.1.5):
+//! the same eight rays, stack of vector entries, masks R and S and per-ray
+//! arithmetic, but no regrouping. It exists because profiling the literal
+//! traversal showed where its time goes (README, "Traversals"): near the leaves its
+//! groups shrink to one or two rays, and a child that two groups enter is pushed
+//! and visited once per group.
+//!
+//! When every ray of a packet moves the same way along each axis (the rule for
+//! primary rays of a 4×2 pixel block), one child order is front to back for all of
+//! them: along its path a ray only moves from the child on its entry side of a
+//! plane to the other, so ordering the children by their index with the
+//! direction's sign bits flipped, descending, lists every ray's children in that
+//! ray's own order. So each node visit pushes each child once, with the mask of
+//! the rays that enter it and their segments, and no node is visited twice.
+//!
+//! A ray's segment in child c is the slab intersection of its halves of the three
+//! centre planes. The halves come from the same sign masks P1…P6 and clamped plane
+//! parameters as the scalar traversal's, so the segment ends are the scalar's
+//! t_in, t_first…, t_out exactly, and a child is entered exactly when it is on
+//! the scalar's list — except at a tie, where two planes are crossed at the same
+//! parameter: the slabs then also admit the zero-length cell the scalar's sort
+//! bits skip. Tied rays (rare: edges and corners) take the scalar's list instead.
+//! Packets whose rays move both ways along an axis run the literal traversal.
+//! The equivalence tests hold it to the scalar traversal bit for bit.
+
+use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
+use super::scalar::STAND_IN;
+use super::simd::{bits, bits_i, f32x8, i32x8, lanes, mask_of, swap_select, vmax, vmin};
+use super::{Counters, Hit, RayPacket, Traversal};
+use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+
+/// The packet traversal with one shared child order.
+pub struct PacketFast;
+
+impl Traversal for PacketFast {
+    const NAME: &'static str = "packet-fast";
+
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        if store.is_empty() {
+            return out;
+        }
+        let seg = Segments::new(store, rays);
+        if seg.hit_root == 0 {
+            return out;
+        }
+        match shared_order(&seg) {
+            Some(flip) => trace_shared(store, &seg, flip, stop_depth, counters, &mut out),
+            None => return trace_literal(store, &seg, stop_depth, counters),
+        }
+        out
+    }
+}
+
+/// The child-index bits to flip so that descending index order is front to back
+/// for every ray (bit set = the rays move down that axis), or `None` when the
+/// rays move both ways along some axis. Zero components never cross a plane, so
+/// they do not constrain the order.
+#[inline(always)]
+fn shared_order(seg: &Segments) -> Option<usize> {
+    let mut flip = 0;
+    for axis in 0..3 {
+        let d = seg.d[axis];
+        let down = bits(d.simd_lt(f32x8::ZERO)) & seg.hit_root;
+        let up = bits(d.simd_gt(f32x8::ZERO)) & seg.hit_root;
+        if down != 0 && up != 0 {
+            return None;
+        }
+        if down != 0 {
+            flip |= 4 >> axis;
+        }
+    }
+    Some(flip)
+}
+
+#[inline(always)]
+fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    seg: &Segments,
+    flip: usize,
+    stop_depth: u32,
+    counters: &mut C,
+    out: &mut [Hit; 8],
+) {
+    let mut s = seg.hit_root;
+    let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
+    let [ax, ay, az] = seg.a;
+    let [dx, dy, dz] = seg.d;
+    let [ix, iy, iz] = seg.inv;
+    // The nearest child of the last visit goes straight to the next iteration
+    // rather than through the stack.
+    let mut next = Some(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+    while let Some(Entry { tin, tout, node, depth, r }) = next.take().or_else(|| stack.pop()) {
+        let r = r & s;
+        if r == 0 {
+            continue;
+        }
+        counters.visit(r);
+        let tn = store.traversal(node);
+        if depth >= stop_depth || tn.is_leaf() {
+            seg.record(out, node, tin, r);
+            s ^= r;
+            if s == 0 {
+                return;
+            }
+            continue;
+        }
+        let [px, py, pz] = tn.planes.map(f32x8::splat);
+        // The scalar's sign masks and clamped plane parameters, lane by lane.
+        let (lin_x, lin_y, lin_z) =
+            ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
+        let (lout_x, lout_y, lout_z) =
+            ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
+        let [bin_x, bin_y, bin_z] = [lin_x, lin_y, lin_z].map(bits);
+        let [bout_x, bout_y, bout_z] = [lout_x, lout_y, lout_z].map(bits);
+        let (cx, cy, cz) = (bin_x ^ bout_x, bin_y ^ bout_y, bin_z ^ bout_z);
+        // Where a plane is not crossed the parameter is never used, so it needs no
+        // write mask (it may even be NaN, for a zero direction component).
+        let cross = |plane: f32x8, a: f32x8, inv: f32x8| vmin(vmax((plane - a) * inv, tin), tout);
+        let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
+        // Which side of each plane a ray's segment touches (index 1: below, the
+        // child-index bit set), as lane bitfields, and its interval there: a ray
+        // entering above stays above from t_in until it crosses at t (or to t_out),
+        // one entering below crosses into above at t and stays to t_out, and
+        // likewise below. Lanes the side bitfield excludes hold junk.
+        let sides = |bin: u8, bout: u8| [!(bin & bout), bin | bout];
+        let (sx, sy, sz) = (sides(bin_x, bout_x), sides(bin_y, bout_y), sides(bin_z, bout_z));
+        let halves = |lin: f32x8, c: u8, t: f32x8| {
+            let until = mask_of(c).select(t, tout);
+            let (lo_above, lo_below) = swap_select(lin, t, tin);
+            let (hi_above, hi_below) = swap_select(lin, tout, until);
+            ([lo_above, lo_below], [hi_above, hi_below])
+        };
+        let (lo_x, hi_x) = halves(lin_x, cx, tx);
+        let (lo_y, hi_y) = halves(lin_y, cy, ty);
+        let (lo_z, hi_z) = halves(lin_z, cz, tz);
+        let tied = r
+            & ((bits(tx.simd_eq(ty)) & cx & cy)
+                | (bits(ty.simd_eq(tz)) & cy & cz)
+                | (bits(tx.simd_eq(tz)) & cx & cz));
+        let keep = if tied == 0 {
+            [0xffu8; 8]
+        } else {
+            scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz])
+        };
+        // The rays whose segments touch each child's three sides: a superset of
+        // those entering it, in scalar bit arithmetic, so that the vector test
+        // below runs only for the (existing) children some ray may enter.
+        let present = !bits_i(i32x8::new(bytemuck::cast(tn.children)).simd_eq(i32x8::splat(NIL as i32)));
+        let mut touch = [0u8; 8];
+        let mut touched = 0u8;
+        for (c, t) in touch.iter_mut().enumerate() {
+            *t = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1] & keep[c];
+            touched |= ((*t != 0) as u8) << c;
+        }
+        // Back to front: ascending index with the direction bits flipped.
+        let mut order = flip_bits(touched & present, flip);
+        while order != 0 {
+            let c = order.trailing_zeros() as usize ^ flip;
+            order &= order - 1;
+            let (bx, by, bz) = (c >> 2, (c >> 1) & 1, c & 1);
+            let lo = vmax(lo_x[bx], vmax(lo_y[by], lo_z[bz]));
+            let hi = vmin(hi_x[bx], vmin(hi_y[by], hi_z[bz]));
+            // The slab test drops the children a ray's plane order skips.
+            let m = touch[c] & bits(lo.simd_le(hi));
+            if m == 0 {
+                continue;
+            }
+            let child = tn.children[c];
+            let e = if child == NOT_RESIDENT {
+                Entry { tin: lo, tout: hi, node, depth: STAND_IN, r: m }
+            } else {
+                Entry { tin: lo, tout: hi, node: child, depth: depth + 1, r: m }
+            };
+            if let Some(prev) = next.replace(e) {
+                stack.push(prev);
+            }
+        }
+    }
+}
+
+/// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`.
+#[inline(always)]
+fn flip_bits(mut mask: u8, flip: usize) -> u8 {
+    if flip & 4 != 0 {
+        mask = mask.rotate_left(4);
+    }
+    if flip & 2 != 0 {
+        mask = ((mask & 0x33) << 2) | ((mask >> 2) & 0x33);
+    }
+    if flip & 1 != 0 {
+        mask = ((mask & 0x55) << 1) | ((mask >> 1) & 0x55);
+    }
+    mask
+}
+
+/// For the tied rays, the scalar's child list (A, A ⊕ P_first, B ⊕ P_last, B by
+/// crossings), with its sort-bit tie rule; returns per child the mask of rays
+/// that may enter it (all untied rays, and the tied rays that list it).
+#[cold]
+#[inline(never)]
+fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3]) -> [u8; 8] {
+    let (c, l) = (cross, lin);
+    let t = t.map(lanes);
+    #[cfg(test)]
+    tests::TIED.with(|n| n.set(n.get() + tied.count_ones() as u64));
+    let mut keep = [!tied; 8];
+    let mut q = tied;
+    while q != 0 {
+        let k = q.trailing_zeros() as usize;
+        q &= q - 1;
+        let bit = |m: [u8; 3]| -> usize { (0..3).map(|a| (((m[a] >> k) & 1) as usize) << (2 - a)).sum() };
+        let ma = bit(l);
+        let mb = ma ^ bit(c);
+        // Uncrossed planes sort last, as FLT_MAX.
+        let t = |axis: usize| if (c[axis] >> k) & 1 != 0 { t[axis][k] } else { f32::MAX };
+        let (tx, ty, tz) = (t(0), t(1), t(2));
+        let (tmin, tmax) = (tx.min(ty).min(tz), tx.max(ty).max(tz));
+        let pfirst = if tmin == tz {
+            1
+        } else if tmin == ty {
+            2
+        } else {
+            4
+        };
+        let plast = if tmax == tx {
+            4
+        } else if tmax == ty {
+            2
+        } else {
+            1
+        };
+        let list: &[usize] = match (ma ^ mb).count_ones() {
+            3 => &[ma, ma ^ pfirst, mb ^ plast, mb],
+            2 => &[ma, ma ^ pfirst, mb],
+            1 => &[ma, mb],
+            _ => &[ma],
+        };
+        for &child in list {
+            keep[child] |= 1 << k;
+        }
+    }
+    keep
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::octree::RootCube;
+    use crate::traverse::packet::tests::{assert_same, hard_packet, mangled_tree, random_root};
+    use crate::traverse::testing::*;
+    use glam::Vec3;
+    use proptest::prelude::{any, proptest, ProptestConfig};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Tied rays seen by this thread, so a test can show it reached them.
+        pub(super) static TIED: Cell<u64> = const { Cell::new(0) };
+    }
+
+    /// The hard packet with every lane turned to move the way the first lane
+    /// does along each axis (zero components stay as they are, sign included),
+    /// so the shared-order path, not the literal fallback, traces it. Mirroring
+    /// keeps each hard case hard: axis-parallel rays stay axis-parallel, rays in a
+    /// plane stay in it, lattice diagonals stay on lattice diagonals.
+    fn coherent(mut rays: RayPacket) -> RayPacket {
+        for axis in 0..3 {
+            let lead = rays.dirs.iter().map(|d| d[axis]).find(|&c| c != 0.0).unwrap_or(1.0);
+            for d in rays.dirs.iter_mut() {
+                if d[axis] != 0.0 {
+                    d[axis] = d[axis].abs().copysign(lead);
+                }
+            }
+        }
+        rays
+    }
+
+    fn takes_shared_path(t: &crate::octree::Octree, rays: &RayPacket) -> bool {
+        shared_order(&Segments::new(t, rays)).is_some()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn shared_order_matches_scalar_on_hard_coherent_packets(seed in any::<u64>(), levels in 1u32..8) {
+            let mut rng = Rng(seed);
+            let root = random_root(&mut rng);
+            let t = mangled_tree(&mut rng, root, levels);
+            for _ in 0..64 {
+                let rays = coherent(hard_packet(&mut rng, &root, levels));
+                assert!(takes_shared_path(&t, &rays), "{rays:?}");
+                let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                assert_same::<PacketFast>(&t, &rays, stop);
+            }
+        }
+    }
+
+    #[test]
+    fn tied_rays_take_the_scalar_list_and_still_match() {
+        let before = TIED.with(|n| n.get());
+        let mut rng = Rng(21);
+        for levels in 1..8 {
+            for _ in 0..50 {
+                let root = random_root(&mut rng);
+                let t = mangled_tree(&mut rng, root, levels);
+                for _ in 0..50 {
+                    let rays = coherent(hard_packet(&mut rng, &root, levels));
+                    assert_same::<PacketFast>(&t, &rays, levels);
+                }
+            }
+        }
+        let tied = TIED.with(|n| n.get()) - before;
+        assert!(tied > 100, "only {tied} tied rays: the tie path is not being exercised");
+    }
+
+    #[test]
+    fn deep_trees_match_scalar_on_the_shared_path() {
+        let mut rng = Rng(22);
+        for &levels in &[12u32, 16, 21] {
+            let root = RootCube { min: Vec3::splat(-3.0), size: 6.0 };
+            let t = random_tree(&mut rng, root, levels, 3, 1 << levels.saturating_sub(14));
+            for _ in 0..3000 {
+                let rays = coherent(hard_packet(&mut rng, &root, levels));
+                assert_same::<PacketFast>(&t, &rays, levels);
+            }
+        }
+    }
+
+    #[test]
+    fn packets_moving_both_ways_fall_back_to_the_literal_traversal() {
+        let root = RootCube { min: Vec3::ZERO, size: 1.0 };
+        let t = tree_from_coords(root, 3, &[[1, 2, 3], [6, 6, 6], [0, 7, 2]]);
+        let origin = Vec3::new(0.5, 0.5, -1.0);
+        let mut dirs = [Vec3::Z; 8];
+        dirs[3] = Vec3::new(0.1, 0.0, 1.0).normalize();
+        dirs[5] = Vec3::new(-0.1, -0.0, 1.0).normalize();
+        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        assert!(!takes_shared_path(&t, &rays));
+        assert_same::<PacketFast>(&t, &rays, 3);
+        // Zero components constrain nothing: ±0 lanes share the order.
+        dirs[5] = Vec3::new(-0.0, 0.0, 1.0);
+        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        assert!(takes_shared_path(&t, &rays));
+        assert_same::<PacketFast>(&t, &rays, 3);
+    }
+
+    #[test]
+    fn flip_bits_moves_each_bit_to_its_mirrored_index() {
+        for flip in 0..8 {
+            for c in 0..8 {
+                assert_eq!(flip_bits(1 << c, flip), 1 << (c ^ flip), "flip {flip}, bit {c}");
+            }
+        }
+    }
+}
