@@ -25,7 +25,7 @@
 
 use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
 use super::scalar::STAND_IN;
-use super::simd::{bits, bits_i, f32x8, i32x8, lanes, mask_of, swap_select, vmax, vmin};
+use super::simd::{bits, bits_i, f32x8, i32x8, lanes, pick, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
 use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
 
@@ -124,21 +124,26 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         let cross = |plane: f32x8, a: f32x8, inv: f32x8| vmin(vmax((plane - a) * inv, tin), tout);
         let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
         // Which side of each plane a ray's segment touches (index 1: below, the
-        // child-index bit set), as lane bitfields, and its interval there: a ray
-        // entering above stays above from t_in until it crosses at t (or to t_out),
-        // one entering below crosses into above at t and stays to t_out, and
-        // likewise below. Lanes the side bitfield excludes hold junk.
+        // child-index bit set), as lane bitfields.
         let sides = |bin: u8, bout: u8| [!(bin & bout), bin | bout];
         let (sx, sy, sz) = (sides(bin_x, bout_x), sides(bin_y, bout_y), sides(bin_z, bout_z));
-        let halves = |lin: f32x8, c: u8, t: f32x8| {
-            let until = mask_of(c).select(t, tout);
-            let (lo_above, lo_below) = swap_select(lin, t, tin);
-            let (hi_above, hi_below) = swap_select(lin, tout, until);
-            ([lo_above, lo_below], [hi_above, hi_below])
+        // A ray's interval on each side it touches. All rays move one way, so
+        // each plane has an entry side (below when moving up): a ray there stays
+        // from t_in until it crosses at t (or to t_out), and the exit side runs
+        // from t (or t_in, for a ray that starts there and so cannot cross) to
+        // t_out. Lanes a side bitfield excludes hold junk.
+        let halves = |lin: f32x8, lout: f32x8, t: f32x8, down: bool| {
+            let crossed = lin ^ lout;
+            let (entry, exit) = ((tin, pick(crossed, t, tout)), (pick(crossed, t, tin), tout));
+            if down {
+                ([entry.0, exit.0], [entry.1, exit.1])
+            } else {
+                ([exit.0, entry.0], [exit.1, entry.1])
+            }
         };
-        let (lo_x, hi_x) = halves(lin_x, cx, tx);
-        let (lo_y, hi_y) = halves(lin_y, cy, ty);
-        let (lo_z, hi_z) = halves(lin_z, cz, tz);
+        let (lo_x, hi_x) = halves(lin_x, lout_x, tx, flip & 4 != 0);
+        let (lo_y, hi_y) = halves(lin_y, lout_y, ty, flip & 2 != 0);
+        let (lo_z, hi_z) = halves(lin_z, lout_z, tz, flip & 1 != 0);
         let tied = r
             & ((bits(tx.simd_eq(ty)) & cx & cy)
                 | (bits(ty.simd_eq(tz)) & cy & cz)
@@ -152,12 +157,8 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         // those entering it, in scalar bit arithmetic, so that the vector test
         // below runs only for the (existing) children some ray may enter.
         let present = !bits_i(i32x8::new(bytemuck::cast(tn.children)).simd_eq(i32x8::splat(NIL as i32)));
-        let mut touch = [0u8; 8];
-        let mut touched = 0u8;
-        for (c, t) in touch.iter_mut().enumerate() {
-            *t = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1] & keep[c];
-            touched |= ((*t != 0) as u8) << c;
-        }
+        let touch = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
+        let touched = nonzero_bytes(touch);
         // Back to front: ascending index with the direction bits flipped.
         let mut order = flip_bits(touched & present, flip);
         while order != 0 {
@@ -167,7 +168,7 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
             let lo = vmax(lo_x[bx], vmax(lo_y[by], lo_z[bz]));
             let hi = vmin(hi_x[bx], vmin(hi_y[by], hi_z[bz]));
             // The slab test drops the children a ray's plane order skips.
-            let m = touch[c] & bits(lo.simd_le(hi));
+            let m = (touch >> (8 * c)) as u8 & bits(lo.simd_le(hi));
             if m == 0 {
                 continue;
             }
@@ -182,6 +183,28 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
             }
         }
     }
+}
+
+/// Per child c, in byte c: the rays of `r` whose segments touch c's side of all
+/// three planes (`s*[0]` above, `s*[1]` below) and that `keep` lets enter c.
+/// Eight bytes at once rather than a loop over the children.
+#[inline(always)]
+fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> u64 {
+    let spread = |v: u8, pattern: u64| v as u64 * pattern;
+    // Byte c holds the side its index bit names: x is bit 2, y bit 1, z bit 0.
+    let x = spread(sx[0], 0x0000_0000_0101_0101) | spread(sx[1], 0x0101_0101_0000_0000);
+    let y = spread(sy[0], 0x0000_0101_0000_0101) | spread(sy[1], 0x0101_0000_0101_0000);
+    let z = spread(sz[0], 0x0001_0001_0001_0001) | spread(sz[1], 0x0100_0100_0100_0100);
+    x & y & z & spread(r, 0x0101_0101_0101_0101) & keep
+}
+
+/// Bit c set where byte c of `v` is not zero.
+#[inline(always)]
+fn nonzero_bytes(v: u64) -> u8 {
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    let high = (((v & LOW7) + LOW7) | v) & !LOW7;
+    // Gathers bit 7 of every byte into the top byte; no two products overlap.
+    ((high >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
 }
 
 /// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`.
@@ -347,6 +370,28 @@ mod tests {
         let rays = RayPacket { origin, dirs, valid: 0xFF };
         assert!(takes_shared_path(&t, &rays));
         assert_same::<PacketFast>(&t, &rays, 3);
+    }
+
+    #[test]
+    fn touch_masks_and_nonzero_bytes_agree_with_a_loop_over_children() {
+        let mut rng = Rng(23);
+        for _ in 0..20_000 {
+            let mut b = || rng.below(256) as u8;
+            let (r, sx, sy, sz) = (b(), [b(), b()], [b(), b()], [b(), b()]);
+            let keep = [0; 8].map(|_| if rng.below(4) == 0 { rng.below(256) as u8 } else { 0xff });
+            let got = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
+            let mut want_touched = 0u8;
+            for c in 0..8 {
+                let want = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1] & keep[c];
+                assert_eq!((got >> (8 * c)) as u8, want);
+                want_touched |= ((want != 0) as u8) << c;
+            }
+            assert_eq!(nonzero_bytes(got), want_touched);
+        }
+        for v in [0u64, u64::MAX, 0x8000_0000_0000_0000, 0x0000_0000_0000_0001, 0x0100_0080_0000_ff00] {
+            let want = (0..8).fold(0u8, |m, c| m | ((((v >> (8 * c)) & 0xff) != 0) as u8) << c);
+            assert_eq!(nonzero_bytes(v), want, "{v:#x}");
+        }
     }
 
     #[test]

@@ -37,21 +37,10 @@ pub fn as_i(mask: f32x8) -> i32x8 {
     bytemuck::cast(mask)
 }
 
-/// Expands an 8-bit lane mask to a vector mask (all ones in the lanes whose bit
-/// is set), for write masks given as bitfields.
+/// `mask ? a : b` lane-wise in three bitwise operations (SSE2 has no blend).
 #[inline(always)]
-pub fn mask_of(bits: u8) -> f32x8 {
-    const LANE_BITS: i32x8 = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
-    bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
-}
-
-/// Both selections between `a` and `b` under `mask`: (mask ? a : b, mask ? b : a),
-/// in four bitwise operations where two selects would take six without
-/// SSE4.1's blend.
-#[inline(always)]
-pub fn swap_select(mask: f32x8, a: f32x8, b: f32x8) -> (f32x8, f32x8) {
-    let s = (a ^ b) & mask;
-    (b ^ s, a ^ s)
+pub fn pick(mask: f32x8, a: f32x8, b: f32x8) -> f32x8 {
+    b ^ ((a ^ b) & mask)
 }
 
 /// Lane-wise min and max. The traversals never feed them NaN in a lane whose
@@ -74,9 +63,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn masks_round_trip_through_bits() {
-        for b in 0..=255u8 {
-            assert_eq!(bits(mask_of(b)), b);
+    fn pick_selects_per_lane_bit_for_bit() {
+        let a = f32x8::new([1.0, -0.0, f32::MAX, 3.5, 0.0, -2.0, 1e-30, 7.0]);
+        let b = f32x8::new([-1.0, 0.0, 0.25, f32::NAN, 9.0, 8.0, -1e30, -7.0]);
+        for m in 0..=255u8 {
+            let mask: f32x8 =
+                bytemuck::cast(i32x8::new(std::array::from_fn(|k| if m >> k & 1 != 0 { -1 } else { 0 })));
+            assert_eq!(bits(mask), m);
+            let got = lanes(pick(mask, a, b));
+            for k in 0..8 {
+                let want = if m >> k & 1 != 0 { lanes(a)[k] } else { lanes(b)[k] };
+                assert_eq!(got[k].to_bits(), want.to_bits(), "mask {m:#x}, lane {k}");
+            }
         }
     }
 
