@@ -70,10 +70,10 @@ mod tests {
             let mask: f32x8 =
                 bytemuck::cast(i32x8::new(std::array::from_fn(|k| if m >> k & 1 != 0 { -1 } else { 0 })));
             assert_eq!(bits(mask), m);
-            let got = lanes(pick(mask, a, b));
-            for k in 0..8 {
-                let want = if m >> k & 1 != 0 { lanes(a)[k] } else { lanes(b)[k] };
-                assert_eq!(got[k].to_bits(), want.to_bits(), "mask {m:#x}, lane {k}");
+            let (got, a, b) = (lanes(pick(mask, a, b)), lanes(a), lanes(b));
+            for (k, g) in got.iter().enumerate() {
+                let want = if m >> k & 1 != 0 { a[k] } else { b[k] };
+                assert_eq!(g.to_bits(), want.to_bits(), "mask {m:#x}, lane {k}");
             }
         }
     }
