@@ -94,8 +94,8 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
     let [ix, iy, iz] = seg.inv;
     // The nearest child of the last visit goes straight to the next iteration
     // rather than through the stack.
-    let mut next = Some(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
-    while let Some(Entry { tin, tout, node, depth, r }) = next.take().or_else(|| stack.pop()) {
+    stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+    while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
         let r = r & s;
         if r == 0 {
             continue;
@@ -178,9 +178,7 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
             } else {
                 Entry { tin: lo, tout: hi, node: child, depth: depth + 1, r: m }
             };
-            if let Some(prev) = next.replace(e) {
-                stack.push(prev);
-            }
+            stack.push(e);
         }
     }
 }
