@@ -16,15 +16,16 @@
 //! vectors; R ← R ⊕ Q, until R is empty.
 //!
 //! Each ray's arithmetic is the scalar traversal's ([`super::scalar`]) operation for
-//! operation, its segment set up by the same [`Segment::new`], and a ray's own
+//! operation, its segment set up by the same [`Segment::new`](super::scalar::Segment::new), and a ray's own
 //! entries sit on the shared stack in the order the scalar stack would hold them,
 //! so every ray visits the scalar's nodes in the scalar's order and returns
 //! bit-identical hits (checked by the equivalence tests).
 
-use super::scalar::{Segment, STACK_SIZE, STAND_IN};
-use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, vmax, vmin};
+use super::scalar::{STACK_SIZE, STAND_IN, TINY};
+use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
 use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use glam::Vec3;
 use std::mem::MaybeUninit;
 
 /// The literal N-ray traversal.
@@ -86,38 +87,56 @@ pub(crate) struct Segments {
 }
 
 impl Segments {
-    /// VEC-RAY-AABB-INTERSECT and the transform to voxel space. Set up lane by
-    /// lane with the scalar [`Segment::new`], which is what makes the results
-    /// bit-identical; it runs once per packet and is a small share of the time.
+    /// VEC-RAY-AABB-INTERSECT and the transform to voxel space, eight lanes at
+    /// once: [`Segment::new`](super::scalar::Segment::new) operation for operation (the same products, sums,
+    /// quotients and NaN-ignoring min/max), so each lane's segment is bit for bit
+    /// the scalar traversal's.
     #[inline(always)]
     pub fn new<S: NodeStore + ?Sized>(store: &S, rays: &RayPacket) -> Segments {
         let cube = store.root_cube();
-        let mut a = [[0.0f32; 8]; 3];
-        let mut d = [[0.0f32; 8]; 3];
-        let mut inv = [[0.0f32; 8]; 3];
-        let mut t0 = [0.0f32; 8];
-        let mut len = [0.0f32; 8];
-        let mut hit_root = 0u8;
-        for k in 0..8 {
-            if rays.valid & (1 << k) == 0 {
-                continue;
+        let s = 2.0 / cube.size;
+        let o = ((rays.origin - cube.min) * s - Vec3::ONE).to_array();
+        let (zero, one, inf) = (f32x8::ZERO, f32x8::ONE, f32x8::splat(f32::INFINITY));
+        let mut dv = [zero; 3];
+        let (mut t0, mut t1) = (zero, inf);
+        let mut miss = 0u8;
+        for k in 0..3 {
+            dv[k] = f32x8::new(rays.dirs.map(|d| d[k])) * f32x8::splat(s);
+            // clip_root against the voxel-space root [−1, 1]³.
+            let parallel = dv[k].simd_eq(zero);
+            if o[k] < -1.0 || o[k] > 1.0 {
+                miss |= bits(parallel);
             }
-            if let Some(seg) = Segment::new(&cube, rays.origin, rays.dirs[k]) {
-                hit_root |= 1 << k;
-                for axis in 0..3 {
-                    a[axis][k] = seg.a[axis];
-                    d[axis][k] = seg.d[axis];
-                    inv[axis][k] = seg.inv[axis];
-                }
-                t0[k] = seg.t0;
-                len[k] = seg.len;
-            }
+            let inv = one / dv[k];
+            let ta = f32x8::splat(-1.0 - o[k]) * inv;
+            let tb = f32x8::splat(1.0 - o[k]) * inv;
+            t0 = parallel.select(t0, t0.max(ta.min(tb)));
+            t1 = parallel.select(t1, t1.min(ta.max(tb)));
         }
-        Segments { a: a.map(f32x8::new), d: d.map(f32x8::new), inv: inv.map(f32x8::new), t0, len, hit_root }
+        // As in Segment::new: no −0 ends, whichever zero a tie returned.
+        let (t0, t1) = (t0 + zero, t1 + zero);
+        let hit = t0.simd_le(t1) & t1.simd_lt(inf);
+        let hit_root = bits(hit) & rays.valid & !miss;
+        let hit = mask_of(hit_root);
+        let mut a = [zero; 3];
+        let mut d = [zero; 3];
+        let mut inv = [zero; 3];
+        for k in 0..3 {
+            let ok = f32x8::splat(o[k]);
+            let (ak, bk) = (ok + dv[k] * t0, ok + dv[k] * t1);
+            let dk = bk - ak;
+            let dk = dk.abs().simd_lt(f32x8::splat(TINY)).select(zero, dk);
+            a[k] = hit.select(ak, zero);
+            d[k] = hit.select(dk, zero);
+            inv[k] = hit.select(one / dk, zero);
+        }
+        let t0 = hit.select(t0, zero);
+        let len = hit.select(t1 - t0, zero);
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
     }
 
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
-    /// t_in, as [`Segment::world_t`] computes it.
+    /// t_in, as [`Segment::world_t`](super::scalar::Segment::world_t) computes it.
     #[inline(always)]
     pub fn record(&self, out: &mut [Hit; 8], node: u32, tin: f32x8, mut r: u8) {
         let t = lanes(tin);
@@ -282,7 +301,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::octree::{Octree, RootCube};
     use crate::traverse::packet_fast::PacketFast;
-    use crate::traverse::scalar::Scalar;
+    use crate::traverse::scalar::{Scalar, Segment};
     use crate::traverse::testing::*;
     use crate::traverse::LaneCounters;
     use glam::Vec3;
@@ -434,6 +453,66 @@ pub(crate) mod tests {
                 assert_same::<PacketFast>(&t, &rays, levels);
             }
         }
+    }
+
+    /// The vector segment set-up is the scalar one lane for lane, bit for bit,
+    /// including directions with subnormal and tiny components (whose inverses
+    /// overflow and whose slab parameters are NaN), signed zeros, and origins
+    /// on the root's faces, edges and corners.
+    #[test]
+    fn vector_segments_equal_the_scalar_segments() {
+        let mut rng = Rng(13);
+        let odd = [0.0f32, -0.0, 1e-40, -1e-40, 1e-30, -1e-25, 1e-20, 3e-38, 1.0, -1.0, 0.5];
+        let mut hits = 0;
+        for i in 0..20_000 {
+            let root = match i % 3 {
+                0 => random_root(&mut rng),
+                1 => RootCube { min: Vec3::splat(-1e6), size: 1e-3 },
+                _ => RootCube { min: Vec3::ZERO, size: 1.0 },
+            };
+            let mut origin =
+                root.min + Vec3::new(rng.f32(), rng.f32(), rng.f32()) * root.size * 3.0 - root.size;
+            for axis in 0..3 {
+                match rng.below(4) {
+                    0 => origin[axis] = root.min[axis],
+                    1 => origin[axis] = root.max()[axis],
+                    _ => {}
+                }
+            }
+            let dirs = [0; 8].map(|_| {
+                let mut d = rng.dir();
+                for axis in 0..3 {
+                    if rng.below(3) == 0 {
+                        d[axis] = odd[rng.below(odd.len() as u64) as usize];
+                    }
+                }
+                d
+            });
+            let rays = RayPacket { origin, dirs, valid: rng.below(256) as u8 };
+            let t = tree_from_coords(root, 2, &[[1, 2, 3]]);
+            let v = Segments::new(&t, &rays);
+            for (k, &dir) in dirs.iter().enumerate() {
+                let want = (rays.valid >> k & 1 != 0).then(|| Segment::new(&root, origin, dir)).flatten();
+                assert_eq!(v.hit_root >> k & 1 != 0, want.is_some(), "lane {k} of {rays:?}");
+                let Some(w) = want else { continue };
+                hits += 1;
+                let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
+                for axis in 0..3 {
+                    assert!(same(lanes(v.a[axis])[k], w.a[axis]), "a, lane {k} of {rays:?}");
+                    assert!(same(lanes(v.d[axis])[k], w.d[axis]), "d, lane {k} of {rays:?}");
+                    assert!(same(lanes(v.inv[axis])[k], w.inv[axis]), "inv, lane {k} of {rays:?}");
+                }
+                assert!(
+                    same(v.t0[k], w.t0) && same(v.len[k], w.len),
+                    "t0/len {} {} vs {} {}, lane {k} of {rays:?}",
+                    v.t0[k],
+                    v.len[k],
+                    w.t0,
+                    w.len
+                );
+            }
+        }
+        assert!(hits > 20_000, "only {hits} lanes met the root");
     }
 
     #[test]

@@ -144,10 +144,13 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         let (lo_x, hi_x) = halves(lin_x, lout_x, tx, flip & 4 != 0);
         let (lo_y, hi_y) = halves(lin_y, lout_y, ty, flip & 2 != 0);
         let (lo_z, hi_z) = halves(lin_z, lout_z, tz, flip & 1 != 0);
-        let tied = r
-            & ((bits(tx.simd_eq(ty)) & cx & cy)
-                | (bits(ty.simd_eq(tz)) & cy & cz)
-                | (bits(tx.simd_eq(tz)) & cx & cz));
+        // Only a ray crossing two planes can tie; most visits have none.
+        let (cxy, cyz, cxz) = (cx & cy, cy & cz, cx & cz);
+        let tied = if r & (cxy | cyz | cxz) == 0 {
+            0
+        } else {
+            r & ((bits(tx.simd_eq(ty)) & cxy) | (bits(ty.simd_eq(tz)) & cyz) | (bits(tx.simd_eq(tz)) & cxz))
+        };
         let keep = if tied == 0 {
             [0xffu8; 8]
         } else {
@@ -205,19 +208,30 @@ fn nonzero_bytes(v: u64) -> u8 {
     ((high >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
 }
 
-/// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`.
+/// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`: one load from a
+/// 2 KB table rather than three conditional shuffles per node visit.
 #[inline(always)]
-fn flip_bits(mut mask: u8, flip: usize) -> u8 {
-    if flip & 4 != 0 {
-        mask = mask.rotate_left(4);
-    }
-    if flip & 2 != 0 {
-        mask = ((mask & 0x33) << 2) | ((mask >> 2) & 0x33);
-    }
-    if flip & 1 != 0 {
-        mask = ((mask & 0x55) << 1) | ((mask >> 1) & 0x55);
-    }
-    mask
+fn flip_bits(mask: u8, flip: usize) -> u8 {
+    static TABLE: [[u8; 256]; 8] = {
+        let mut t = [[0u8; 256]; 8];
+        let mut flip = 0;
+        while flip < 8 {
+            let mut mask = 0;
+            while mask < 256 {
+                let mut c = 0;
+                while c < 8 {
+                    if mask & (1 << c) != 0 {
+                        t[flip][mask] |= 1 << (c ^ flip);
+                    }
+                    c += 1;
+                }
+                mask += 1;
+            }
+            flip += 1;
+        }
+        t
+    };
+    TABLE[flip & 7][mask as usize]
 }
 
 /// For the tied rays, the scalar's child list (A, A ⊕ P_first, B ⊕ P_last, B by
@@ -397,6 +411,10 @@ mod tests {
         for flip in 0..8 {
             for c in 0..8 {
                 assert_eq!(flip_bits(1 << c, flip), 1 << (c ^ flip), "flip {flip}, bit {c}");
+            }
+            for mask in 0..=255u8 {
+                let want = (0..8).filter(|c| mask & (1 << c) != 0).fold(0u8, |m, c| m | 1 << (c ^ flip));
+                assert_eq!(flip_bits(mask, flip), want);
             }
         }
     }

@@ -73,6 +73,11 @@ impl Segment {
         let o = (origin - cube.min) * s - Vec3::ONE;
         let dv = dir * s;
         let (t0, t1) = clip_root(&VOXEL_ROOT, o, dv)?;
+        // Adding +0 turns a −0 into +0 and changes nothing else. Which zero a
+        // min or max returns on a ±0 tie differs between targets (and between
+        // scalar and vector instructions), so this keeps the packet traversals'
+        // vector set-up bit-identical everywhere.
+        let (t0, t1) = (t0 + 0.0, t1 + 0.0);
         let a = (o + dv * t0).to_array();
         let b = (o + dv * t1).to_array();
         let mut d = [0.0f32; 3];

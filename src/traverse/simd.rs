@@ -37,6 +37,14 @@ pub fn as_i(mask: f32x8) -> i32x8 {
     bytemuck::cast(mask)
 }
 
+/// Expands an 8-bit lane mask to a vector mask (all ones in the lanes whose bit
+/// is set).
+#[inline(always)]
+pub fn mask_of(bits: u8) -> f32x8 {
+    const LANE_BITS: i32x8 = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
+    bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
+}
+
 /// `mask ? a : b` lane-wise in three bitwise operations (SSE2 has no blend).
 #[inline(always)]
 pub fn pick(mask: f32x8, a: f32x8, b: f32x8) -> f32x8 {
@@ -61,6 +69,13 @@ pub fn vmax(a: f32x8, b: f32x8) -> f32x8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn masks_round_trip_through_bits() {
+        for b in 0..=255u8 {
+            assert_eq!(bits(mask_of(b)), b);
+        }
+    }
 
     #[test]
     fn pick_selects_per_lane_bit_for_bit() {
