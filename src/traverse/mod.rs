@@ -124,11 +124,11 @@ impl Algo {
     pub fn from_name(name: &str) -> Option<Algo> {
         Self::ALL.iter().copied().find(|a| a.name() == name)
     }
-    /// The fastest traversal, the default: the literal packet traversal beat
-    /// the scalar one in every side-by-side run on the dragon and was ahead of
-    /// `packet-fast` in the baseline (SSE2) build (see the README).
+    /// The fastest traversal, the default: `packet-fast` led every
+    /// side-by-side run on the dragon, bunny and hairball, in the baseline (SSE2)
+    /// and the AVX2 builds (see the README).
     pub fn fastest() -> Algo {
-        Algo::Packet
+        Algo::PacketFast
     }
 
     /// Calls `v` with the traversal type this value names, so that callers
