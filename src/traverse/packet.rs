@@ -417,6 +417,24 @@ pub(crate) mod tests {
         RayPacket { origin, dirs, valid }
     }
 
+    /// The packet with every lane turned to move the way the first lane does
+    /// along each axis (zero components stay as they are, sign included), so
+    /// that `packet-fast` traces it on its shared-order path, not the literal
+    /// fallback. Mirroring keeps each hard case hard: axis-parallel rays stay
+    /// axis-parallel, rays in a plane stay in it, lattice diagonals stay on
+    /// lattice diagonals.
+    pub(crate) fn coherent(mut rays: RayPacket) -> RayPacket {
+        for axis in 0..3 {
+            let lead = rays.dirs.iter().map(|d| d[axis]).find(|&c| c != 0.0).unwrap_or(1.0);
+            for d in rays.dirs.iter_mut() {
+                if d[axis] != 0.0 {
+                    d[axis] = d[axis].abs().copysign(lead);
+                }
+            }
+        }
+        rays
+    }
+
     pub(crate) fn random_root(rng: &mut Rng) -> RootCube {
         RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 0.5 + 3.0 * rng.f32() }
     }
@@ -525,6 +543,8 @@ pub(crate) mod tests {
                 let rays = hard_packet(&mut rng, &root, levels);
                 assert_same::<Packet>(&t, &rays, levels);
                 assert_same::<PacketFast>(&t, &rays, levels);
+                // The same hard cases on packet-fast's shared-order path.
+                assert_same::<PacketFast>(&t, &coherent(rays), levels);
             }
         }
     }

@@ -287,7 +287,7 @@ fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3]) -> [u8; 8
 mod tests {
     use super::*;
     use crate::octree::RootCube;
-    use crate::traverse::packet::tests::{assert_same, hard_packet, mangled_tree, random_root};
+    use crate::traverse::packet::tests::{assert_same, coherent, hard_packet, mangled_tree, random_root};
     use crate::traverse::testing::*;
     use glam::Vec3;
     use proptest::prelude::{any, proptest, ProptestConfig};
@@ -296,23 +296,6 @@ mod tests {
     thread_local! {
         /// Tied rays seen by this thread, so a test can show it reached them.
         pub(super) static TIED: Cell<u64> = const { Cell::new(0) };
-    }
-
-    /// The hard packet with every lane turned to move the way the first lane
-    /// does along each axis (zero components stay as they are, sign included),
-    /// so the shared-order path, not the literal fallback, traces it. Mirroring
-    /// keeps each hard case hard: axis-parallel rays stay axis-parallel, rays in a
-    /// plane stay in it, lattice diagonals stay on lattice diagonals.
-    fn coherent(mut rays: RayPacket) -> RayPacket {
-        for axis in 0..3 {
-            let lead = rays.dirs.iter().map(|d| d[axis]).find(|&c| c != 0.0).unwrap_or(1.0);
-            for d in rays.dirs.iter_mut() {
-                if d[axis] != 0.0 {
-                    d[axis] = d[axis].abs().copysign(lead);
-                }
-            }
-        }
-        rays
     }
 
     fn takes_shared_path(t: &crate::octree::Octree, rays: &RayPacket) -> bool {
@@ -351,19 +334,6 @@ mod tests {
         }
         let tied = TIED.with(|n| n.get()) - before;
         assert!(tied > 100, "only {tied} tied rays: the tie path is not being exercised");
-    }
-
-    #[test]
-    fn deep_trees_match_scalar_on_the_shared_path() {
-        let mut rng = Rng(22);
-        for &levels in &[12u32, 16, 21] {
-            let root = RootCube { min: Vec3::splat(-3.0), size: 6.0 };
-            let t = random_tree(&mut rng, root, levels, 3, 1 << levels.saturating_sub(14));
-            for _ in 0..3000 {
-                let rays = coherent(hard_packet(&mut rng, &root, levels));
-                assert_same::<PacketFast>(&t, &rays, levels);
-            }
-        }
     }
 
     #[test]
