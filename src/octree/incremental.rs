@@ -1,7 +1,7 @@
 //! Voxelizing straight into an `.svo` file, a spatial chunk at a time (thesis
 //! 5.1: "each mesh will be completely processed and written to disk before
 //! processing of the next one is started ... we only need to have the nodes for
-//! one [part] in memory at a time").
+//! one \[part\] in memory at a time").
 //!
 //! The voxelizer hands out chunks in path-key order; each chunk's subtree is
 //! built bottom-up and its levels below the chunk depth are appended to one

@@ -3,7 +3,8 @@
 //! * [`scalar`]: the thesis's single-ray traversal (section 2.1, appendix A.1.1–A.1.2);
 //! * [`esvo`]: the benchmark traversal of Laine and Karras (thesis 2.3.1, 5.3);
 //! * [`packet`]: the thesis's 8-ray packet traversal (section 2.2, appendix A.1.3–A.1.5);
-//! * [`reference`]: an independent f64 brute-force caster the fast ones are checked against.
+//! * [`packet_fast`]: the same rays and arithmetic with one child order shared by the packet;
+//! * [`reference`](mod@reference): an independent f64 brute-force caster the fast ones are checked against.
 //!
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
 //! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,

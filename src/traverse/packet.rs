@@ -16,10 +16,12 @@
 //! vectors; R ← R ⊕ Q, until R is empty.
 //!
 //! Each ray's arithmetic is the scalar traversal's ([`super::scalar`]) operation for
-//! operation, its segment set up by the same [`Segment::new`](super::scalar::Segment::new), and a ray's own
-//! entries sit on the shared stack in the order the scalar stack would hold them,
-//! so every ray visits the scalar's nodes in the scalar's order and returns
-//! bit-identical hits (checked by the equivalence tests).
+//! operation, segment set-up included (VEC-RAY-AABB-INTERSECT, `Segments::new`),
+//! and a ray's own entries sit on the shared stack in the order the scalar stack
+//! would hold them, so every ray visits the scalar's nodes in the scalar's order and
+//! returns bit-identical hits (checked by the equivalence tests). The faster
+//! [`super::packet_fast`] shares the set-up, the stack and this loop (for packets
+//! whose rays move both ways along an axis).
 
 use super::scalar::{STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
