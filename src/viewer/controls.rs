@@ -181,7 +181,7 @@ const LOD_HYSTERESIS: f32 = 0.1;
 
 /// The stop depth at which a node at distance `z` covers about one pixel: the
 /// smallest d with root_size/2^d ≤ 2·z·tan(fov/2)/height, clamped to [1, levels].
-/// `current` is kept while it is within [`LOD_HYSTERESIS`] of that choice.
+/// `current` is kept while it is within `LOD_HYSTERESIS` of that choice.
 pub fn lod_depth(root_size: f32, z: f32, fov_deg: f32, height: u32, levels: u32, current: u32) -> u32 {
     let footprint = 2.0 * z.max(0.0) * (fov_deg.to_radians() * 0.5).tan() / height.max(1) as f32;
     let hi = levels.max(1);
