@@ -25,7 +25,7 @@
 
 use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
 use super::scalar::STAND_IN;
-use super::simd::{bits, bits_i, f32x8, i32x8, lanes, pick, vmax, vmin};
+use super::simd::{bits, bits_i, f32x8, i32x8, lanes, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
 use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
 
@@ -134,7 +134,7 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         // t_out. Lanes a side bitfield excludes hold junk.
         let halves = |lin: f32x8, lout: f32x8, t: f32x8, down: bool| {
             let crossed = lin ^ lout;
-            let (entry, exit) = ((tin, pick(crossed, t, tout)), (pick(crossed, t, tin), tout));
+            let (entry, exit) = ((tin, crossed.select(t, tout)), (crossed.select(t, tin), tout));
             if down {
                 ([entry.0, exit.0], [entry.1, exit.1])
             } else {

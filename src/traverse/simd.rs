@@ -45,12 +45,6 @@ pub fn mask_of(bits: u8) -> f32x8 {
     bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
 }
 
-/// `mask ? a : b` lane-wise in three bitwise operations (SSE2 has no blend).
-#[inline(always)]
-pub fn pick(mask: f32x8, a: f32x8, b: f32x8) -> f32x8 {
-    b ^ ((a ^ b) & mask)
-}
-
 /// Lane-wise min and max. The traversals never feed them NaN in a lane whose
 /// result is used, so the cheap forms (no NaN fix-up) are exact; on ties of +0
 /// and −0 they may pick the other zero than `f32::min`, which no result can
@@ -74,22 +68,6 @@ mod tests {
     fn masks_round_trip_through_bits() {
         for b in 0..=255u8 {
             assert_eq!(bits(mask_of(b)), b);
-        }
-    }
-
-    #[test]
-    fn pick_selects_per_lane_bit_for_bit() {
-        let a = f32x8::new([1.0, -0.0, f32::MAX, 3.5, 0.0, -2.0, 1e-30, 7.0]);
-        let b = f32x8::new([-1.0, 0.0, 0.25, f32::NAN, 9.0, 8.0, -1e30, -7.0]);
-        for m in 0..=255u8 {
-            let mask: f32x8 =
-                bytemuck::cast(i32x8::new(std::array::from_fn(|k| if m >> k & 1 != 0 { -1 } else { 0 })));
-            assert_eq!(bits(mask), m);
-            let (got, a, b) = (lanes(pick(mask, a, b)), lanes(a), lanes(b));
-            for (k, g) in got.iter().enumerate() {
-                let want = if m >> k & 1 != 0 { a[k] } else { b[k] };
-                assert_eq!(g.to_bits(), want.to_bits(), "mask {m:#x}, lane {k}");
-            }
         }
     }
 
