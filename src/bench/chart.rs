@@ -2,7 +2,7 @@
 //! model and resolution), the graphical companion of Table 5.1 (thesis 5.3).
 
 use super::Record;
-use crate::render::output::{write_rgb_png, OutputError};
+use crate::render::output::{write_rgb_image, OutputError};
 use std::path::{Path, PathBuf};
 
 /// Why the chart could not be drawn.
@@ -145,6 +145,6 @@ pub fn draw(path: &Path, records: &[Record]) -> Result<(), ChartError> {
         }
         root.present().map_err(e)?;
     }
-    write_rgb_png(path, w, h, buf)?;
+    write_rgb_image(path, w, h, buf)?;
     Ok(())
 }

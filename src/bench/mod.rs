@@ -12,7 +12,7 @@
 pub mod chart;
 
 use crate::octree::Octree;
-use crate::render::{time_frames, Camera, Frame, Targets};
+use crate::render::{model_bounds, time_frames, Camera, Frame, Targets};
 use crate::store::{file, Loader, SvoError};
 use crate::traverse::Algo;
 use crate::util::stats;
@@ -73,18 +73,45 @@ pub fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
-/// Times every traversal on every model at every resolution from the framed
-/// view: `frames` frames after a warm-up one, each record giving the median.
-/// Runs on the current rayon pool, whose size the caller gives as `threads`.
-pub fn measure(models: &[Model], resolutions: &[(u32, u32)], frames: usize, threads: usize) -> Vec<Record> {
+/// What [`measure`] is about to time, for a progress display.
+#[derive(Clone, Copy, Debug)]
+pub struct Step<'a> {
+    /// Records done so far, of `total`.
+    pub done: usize,
+    pub total: usize,
+    pub model: &'a str,
+    pub algo: Algo,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// The bench's field of view (`svocast render`'s default).
+pub const FOV: f32 = 40.0;
+
+/// Times every traversal on every model at every resolution from the model's
+/// default view ([`Camera::fit`], as `svocast render` frames it): `frames`
+/// frames after a warm-up one, each record giving the median. Runs on the
+/// current rayon pool, whose size the caller gives as `threads`; `progress`
+/// hears of each record before it is timed, and once more when all are done.
+pub fn measure(
+    models: &[Model],
+    resolutions: &[(u32, u32)],
+    frames: usize,
+    threads: usize,
+    mut progress: impl FnMut(Step),
+) -> Vec<Record> {
     let cpu = cpu_name();
     let mut records = Vec::new();
     let mut frame = Frame::default();
+    let total = models.len() * Algo::ALL.len() * resolutions.len();
     for m in models {
         let snapshot = m.loader.snapshot();
+        let bounds = model_bounds(&m.tree);
         for &algo in Algo::ALL {
             for &(w, h) in resolutions {
-                let camera = Camera::framing(&m.tree.root, w, h);
+                let done = records.len();
+                progress(Step { done, total, model: &m.name, algo, width: w, height: h });
+                let camera = Camera::fit(&bounds, glam::Vec3::Y, FOV, w, h);
                 let (stop, targets) = (m.tree.levels, Targets::default());
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, frames);
@@ -109,6 +136,16 @@ pub fn measure(models: &[Model], resolutions: &[(u32, u32)], frames: usize, thre
                 });
             }
         }
+    }
+    if let (Some(m), Some(&(width, height))) = (models.last(), resolutions.last()) {
+        progress(Step {
+            done: total,
+            total,
+            model: &m.name,
+            algo: Algo::ALL[Algo::ALL.len() - 1],
+            width,
+            height,
+        });
     }
     records
 }
@@ -164,4 +201,33 @@ pub fn table(models: &[Model], records: &[Record], resolutions: &[(u32, u32)]) -
         out.push_str(&line(label, cells));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_hears_of_every_record_in_order() {
+        let mesh = crate::mesh::Mesh::bundled();
+        let opts = crate::voxelize::Options { levels: 4, method: Default::default(), progress: None };
+        let tree = Octree::from_mesh(&mesh, &opts).unwrap();
+        let models = [Model::virtualize("bunny".into(), tree).unwrap()];
+        let resolutions = [(16, 12), (8, 6)];
+        let mut steps = Vec::new();
+        let records =
+            measure(&models, &resolutions, 1, 1, |s| steps.push((s.done, s.total, s.algo, s.width)));
+        let total = Algo::ALL.len() * resolutions.len();
+        assert_eq!(records.len(), total);
+        assert_eq!(steps.len(), total + 1, "one step per record and one at the end");
+        for (i, &(done, t, algo, width)) in steps[..total].iter().enumerate() {
+            assert_eq!((done, t), (i, total));
+            assert_eq!(
+                (algo.name(), width),
+                (records[i].algo, records[i].width),
+                "announced before it is timed"
+            );
+        }
+        assert_eq!(steps[total].0, total);
+    }
 }

@@ -1,11 +1,14 @@
 //! `svocast bench`: the thesis's Table 5.1 for this machine (library module
 //! `bench`), on the bundled bunny (or `--model`) and the generated hairball.
 
-use super::{check_levels, is_svo, load_input, thread_pool, voxelize_mesh, MethodArg};
-use anyhow::{bail, Context, Result};
+use super::args::{parse_levels, parse_positive, parse_threads};
+use super::{is_svo, load_input, thread_pool, voxelize_mesh, MethodArg};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::PathBuf;
-use svocast::bench::{measure, table, Model};
+use svocast::bench::{measure, table, Model, Step};
 use svocast::generate::{hairball, HairballOptions};
+use svocast::util::plural;
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
@@ -13,15 +16,15 @@ pub(crate) struct BenchArgs {
     /// mesh (.obj, .ply, .ply.gz), voxelized in memory.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Octree depth of the voxelized models (the thesis used 9).
-    #[arg(long, default_value_t = 9)]
+    /// Octree depth of the voxelized models, 1 to 21 (the thesis used 9).
+    #[arg(long, value_name = "N", default_value_t = 9, value_parser = parse_levels, allow_negative_numbers = true)]
     levels: u32,
     /// Timed frames per figure (the median is reported), after one warm-up frame.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = parse_positive, allow_negative_numbers = true)]
     frames: usize,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads; 0 is one per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
+    threads: usize,
     /// Print one JSON object per record on stdout (the table goes to stderr).
     #[arg(long)]
     json: bool,
@@ -33,7 +36,7 @@ pub(crate) struct BenchArgs {
     #[arg(long, hide = true, value_delimiter = ',', default_value = "1024x768,1280x720", value_parser = parse_resolution)]
     resolutions: Vec<(u32, u32)>,
     /// Strands of the generated hairball (for quick test runs).
-    #[arg(long, hide = true, default_value_t = HairballOptions::default().strands)]
+    #[arg(long, hide = true, default_value_t = HairballOptions::default().strands, value_parser = parse_positive, allow_negative_numbers = true)]
     strands: usize,
 }
 
@@ -47,16 +50,16 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 }
 
 pub(crate) fn run(a: BenchArgs) -> Result<()> {
-    if a.frames == 0 {
-        bail!("--frames must be at least 1");
-    }
-    if a.strands == 0 {
-        bail!("--strands must be at least 1");
-    }
-    check_levels(a.levels)?;
     let (threads, pool) = thread_pool(a.threads)?;
+    eprintln!(
+        "svocast bench: 2 models, {} traversals, {} resolutions, {} each after a warm-up, {}",
+        svocast::traverse::Algo::ALL.len(),
+        a.resolutions.len(),
+        plural(a.frames, "frame"),
+        plural(threads, "thread")
+    );
 
-    let (first, first_name) = load_input(a.model.as_ref(), a.levels, MethodArg::Conservative, true)?;
+    let (first, first_name) = load_input(a.model.as_ref(), a.levels, MethodArg::Conservative, false)?;
     // The table's column heads name the model, not where it lives.
     let first_name = match &a.model {
         Some(p) => p.file_name().map_or(first_name, |f| f.to_string_lossy().into_owned()),
@@ -69,14 +72,17 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         );
     }
     let mesh = hairball(&HairballOptions { strands: a.strands, ..Default::default() });
-    let (ball, _) = pool.install(|| voxelize_mesh(&mesh, a.levels, MethodArg::Conservative.into(), true))?;
+    eprintln!("generated the hairball: {}", plural(mesh.triangles.len(), "triangle"));
+    let (ball, _) = pool.install(|| voxelize_mesh(&mesh, a.levels, MethodArg::Conservative.into(), false))?;
     drop(mesh);
     let mut models = Vec::new();
     for (tree, name) in [(first, first_name), (ball, "hairball".to_string())] {
         models.push(Model::virtualize(name, tree).context("writing the benchmark's scratch .svo")?);
     }
 
-    let records = pool.install(|| measure(&models, &a.resolutions, a.frames, threads));
+    let bar = timing_bar();
+    let records = pool.install(|| measure(&models, &a.resolutions, a.frames, threads, |s| show(&bar, s)));
+    bar.finish_and_clear();
     let table = table(&models, &records, &a.resolutions);
     if a.json {
         eprint!("{table}");
@@ -91,4 +97,24 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         svocast::bench::chart::draw(path, &records)?;
     }
     Ok(())
+}
+
+/// The timing's progress bar on stderr (drawn only on a terminal, so stdout's
+/// table or JSON is never mixed with it).
+fn timing_bar() -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn show(bar: &ProgressBar, s: Step) {
+    bar.set_length(s.total as u64);
+    bar.set_position(s.done as u64);
+    if s.done < s.total {
+        bar.set_message(format!("{} {} {}x{}", s.model, s.algo.name(), s.width, s.height));
+    }
 }

@@ -1,6 +1,7 @@
 //! `svocast generate`: procedural models written as OBJ files.
 
-use anyhow::{bail, Context, Result};
+use super::args::parse_positive;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 use svocast::generate::{hairball, write_obj, HairballOptions};
 
@@ -21,18 +22,17 @@ struct HairballArgs {
     /// Output OBJ with vertex colours (written to a temporary name, then renamed).
     #[arg(short, long)]
     output: PathBuf,
-    #[arg(long, default_value_t = HairballOptions::default().strands)]
+    /// Tubes in the ball.
+    #[arg(long, value_name = "N", default_value_t = HairballOptions::default().strands, value_parser = parse_positive, allow_negative_numbers = true)]
     strands: usize,
-    #[arg(long, default_value_t = HairballOptions::default().seed)]
+    /// Seed of the random strands: the same seed gives the same file.
+    #[arg(long, value_name = "N", default_value_t = HairballOptions::default().seed)]
     seed: u64,
 }
 
 pub(crate) fn run(a: GenerateArgs) -> Result<()> {
     match a.model {
         Model::Hairball(h) => {
-            if h.strands == 0 {
-                bail!("--strands must be at least 1");
-            }
             let mesh = hairball(&HairballOptions { strands: h.strands, seed: h.seed, ..Default::default() });
             write_obj(&mesh, &h.output).with_context(|| format!("{}", h.output.display()))?;
             eprintln!(

@@ -1,6 +1,7 @@
 //! The `svocast` command line: argument parsing and the subcommands, each a thin
 //! layer over the library. Messages here may name flags; the library's do not.
 
+mod args;
 mod bench;
 mod generate;
 mod render;
@@ -9,16 +10,19 @@ mod stream;
 mod view;
 
 use anyhow::{bail, Result};
+use args::{check_input, parse_levels, parse_page_size};
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use svocast::mesh::Mesh;
 use svocast::octree::Octree;
-use svocast::store::file;
-use svocast::traverse::Algo;
-use svocast::voxelize::{self, Method, Progress, MAX_LEVELS};
+use svocast::render::framing::BOUNDS_DEPTH;
+use svocast::store::{file, Loader, Request};
+use svocast::util::plural;
+use svocast::voxelize::{self, Method, Progress};
 
 #[derive(Parser, Debug)]
 #[command(name = "svocast", version, about = "Sparse voxel octree ray casting on the CPU")]
@@ -37,6 +41,7 @@ enum Command {
     Render(render::RenderArgs),
     /// Open a window and fly around an octree (or a mesh, voxelized in memory).
     #[cfg(feature = "viewer")]
+    #[command(after_help = svocast::viewer::help_text())]
     View(view::ViewArgs),
     /// Generate a procedural model (the benchmark's hairball) as an OBJ file.
     Generate(generate::GenerateArgs),
@@ -50,6 +55,16 @@ pub(crate) enum MethodArg {
     Subdivide,
     /// Every voxel a triangle touches.
     Conservative,
+}
+
+impl MethodArg {
+    /// The name `--method` takes.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            MethodArg::Subdivide => "subdivide",
+            MethodArg::Conservative => "conservative",
+        }
+    }
 }
 
 impl From<MethodArg> for Method {
@@ -66,27 +81,32 @@ pub(crate) const DEFAULT_LEVELS: u32 = 9;
 
 #[derive(clap::Args, Debug)]
 struct VoxelizeArgs {
-    /// Input mesh.
+    /// Input mesh: .obj (with its .mtl and textures), .ply or .ply.gz.
     mesh: PathBuf,
     /// Output .svo file (written to a temporary name, then renamed).
     #[arg(short, long)]
     output: PathBuf,
-    /// Octree depth: the grid has 2^levels voxels on a side.
-    #[arg(long, default_value_t = DEFAULT_LEVELS)]
+    /// Octree depth, 1 to 21: the grid has 2^levels voxels on a side.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_LEVELS, value_parser = parse_levels, allow_negative_numbers = true)]
     levels: u32,
+    /// Which voxels a triangle fills.
     #[arg(long, value_enum, default_value_t = MethodArg::Conservative)]
     method: MethodArg,
     /// Nodes per page in the file (a power of two).
-    #[arg(long, default_value_t = file::DEFAULT_PAGE_SIZE)]
+    #[arg(long, value_name = "N", default_value_t = file::DEFAULT_PAGE_SIZE, value_parser = parse_page_size, allow_negative_numbers = true)]
     page_size: u32,
-    /// Print a JSON summary as the last line.
+    /// Print a JSON summary as the last line of stdout.
     #[arg(long)]
     json: bool,
 }
 
 #[derive(clap::Args, Debug)]
 struct InfoArgs {
+    /// The .svo file to describe (written by `svocast voxelize`).
     file: PathBuf,
+    /// Print one JSON object instead of the text: version, levels, root_min,
+    /// root_size, nodes, nodes_per_level, disk_bytes, runtime_bytes, page_size,
+    /// pages, subspaces.
     #[arg(long)]
     json: bool,
 }
@@ -120,30 +140,35 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// `--levels` in range, checked before any loading.
-pub(crate) fn check_levels(levels: u32) -> Result<()> {
-    if !(1..=MAX_LEVELS).contains(&levels) {
-        bail!("--levels must be between 1 and {MAX_LEVELS}, not {levels}");
+/// The number of worker threads `--threads` asks for: 0 means one per core.
+pub(crate) fn threads(threads: usize) -> usize {
+    match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
     }
-    Ok(())
 }
 
-/// `--width`/`--height` in range.
-pub(crate) fn check_size(width: u32, height: u32) -> Result<()> {
-    if width == 0 || height == 0 || width > 16384 || height > 16384 {
-        bail!("--width and --height must be between 1 and 16384");
-    }
-    Ok(())
-}
-
-/// The rayon pool `--threads` asks for (all cores without it), and its size.
-pub(crate) fn thread_pool(threads: Option<usize>) -> Result<(usize, rayon::ThreadPool)> {
-    if threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+/// The rayon pool `--threads` asks for, and its size.
+pub(crate) fn thread_pool(n: usize) -> Result<(usize, rayon::ThreadPool)> {
+    let n = threads(n);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
     Ok((n, pool))
+}
+
+/// The stop depth `--stop-depth` asks for, within the `levels` of the octree
+/// `name`; a depth past the leaves is the leaves, and says so.
+pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
+    match asked {
+        Some(d) if d > levels => {
+            eprintln!(
+                "warning: --stop-depth {d} is below the leaves of {name}, which has {}; using {levels}",
+                plural(levels as usize, "level")
+            );
+            levels
+        }
+        Some(d) => d,
+        None => levels,
+    }
 }
 
 /// A progress bar on stderr for the voxelizer, hidden when `quiet`.
@@ -167,7 +192,6 @@ fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
 
 /// Voxelizes a mesh in memory, reporting time and node counts on stderr.
 pub(crate) fn voxelize_mesh(mesh: &Mesh, levels: u32, method: Method, quiet: bool) -> Result<(Octree, f64)> {
-    check_levels(levels)?;
     let t = Instant::now();
     let (bar, progress) = progress_bar(quiet);
     let tree = Octree::from_mesh(mesh, &voxelize::Options { levels, method, progress });
@@ -179,13 +203,25 @@ pub(crate) fn voxelize_mesh(mesh: &Mesh, levels: u32, method: Method, quiet: boo
     }
     if !quiet {
         eprintln!(
-            "voxelized {} triangles at {levels} levels ({method:?}) in {secs:.2} s: {} nodes, {} leaves",
-            mesh.triangles.len(),
+            "voxelized {} at {} ({}) in {secs:.2} s: {} nodes, {} leaves",
+            plural(mesh.triangles.len(), "triangle"),
+            plural(levels as usize, "level"),
+            format!("{method:?}").to_lowercase(),
             tree.node_count(),
             tree.nodes_per_level.last().unwrap_or(&0)
         );
     }
     Ok((tree, secs))
+}
+
+/// Before streaming from `loader`, loads the coarse levels the default view
+/// needs to find the model's bounds ([`svocast::render::model_bounds`]), unless
+/// `camera` places the eye and target itself.
+pub(crate) fn load_coarse(loader: &mut Loader, camera: &args::CameraArgs) {
+    if camera.eye.is_none() || camera.target.is_none() {
+        let depth = loader.levels().min(BOUNDS_DEPTH);
+        loader.step(&Request { eye: Vec3::ZERO, frustum: None, depth }, usize::MAX);
+    }
 }
 
 pub(crate) fn is_svo(path: &Path) -> bool {
@@ -206,10 +242,11 @@ pub(crate) fn mesh_settings(
             );
         }
     }
-    let levels = levels.unwrap_or(DEFAULT_LEVELS);
-    check_levels(levels)?;
-    Ok((levels, method.unwrap_or(MethodArg::Conservative)))
+    Ok((levels.unwrap_or(DEFAULT_LEVELS), method.unwrap_or(MethodArg::Conservative)))
 }
+
+/// What `render`, `view` and `bench` read.
+pub(crate) const INPUT: &str = "an .svo file or a mesh (.obj, .ply, .ply.gz)";
 
 /// Loads the octree a render, view or bench names: an `.svo` read whole into
 /// flat arrays, a mesh voxelized in memory, or the bundled bunny.
@@ -219,6 +256,9 @@ pub(crate) fn load_input(
     method: MethodArg,
     quiet: bool,
 ) -> Result<(Octree, String)> {
+    if let Some(p) = input {
+        check_input(p, INPUT)?;
+    }
     Ok(match input {
         Some(p) if is_svo(p) => (file::read(p)?, p.display().to_string()),
         Some(p) => {
@@ -229,25 +269,12 @@ pub(crate) fn load_input(
     })
 }
 
-pub(crate) fn parse_algo(s: &str) -> Result<Algo, String> {
-    Algo::from_name(s).ok_or_else(|| {
-        let names: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
-        format!("unknown traversal '{s}' (one of: {})", names.join(", "))
-    })
-}
-
 fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
-    check_levels(a.levels)?;
-    if !a.page_size.is_power_of_two() {
-        bail!(
-            "--page-size must be a power of two (the page table splits node indices with shifts), not {}",
-            a.page_size
-        );
-    }
+    check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
     let t_load = Instant::now();
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();
-    eprintln!("loaded {} ({} triangles) in {load_s:.2} s", a.mesh.display(), mesh.triangles.len());
+    eprintln!("loaded {} ({}) in {load_s:.2} s", a.mesh.display(), plural(mesh.triangles.len(), "triangle"));
     // Straight to the file, a spatial chunk at a time: the hierarchy is never
     // held in memory whole.
     let t_build = Instant::now();
@@ -259,10 +286,10 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     let build_s = t_build.elapsed().as_secs_f64();
     let peak = svocast::util::mem::peak_rss_bytes();
     eprintln!(
-        "voxelized {} triangles at {} levels ({:?}) into {} in {build_s:.2} s: {} nodes, {} leaves, {} bytes; nodes per level {:?}; peak memory {}",
-        mesh.triangles.len(),
-        a.levels,
-        a.method,
+        "voxelized {} at {} ({}) into {} in {build_s:.2} s: {} nodes, {} leaves, {} bytes; nodes per level {:?}; peak memory {}",
+        plural(mesh.triangles.len(), "triangle"),
+        plural(a.levels as usize, "level"),
+        a.method.name(),
         a.output.display(),
         built.node_count(),
         built.nodes_per_level.last().unwrap_or(&0),
@@ -273,7 +300,7 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     if a.json {
         let j = serde_json::json!({
             "mesh": a.mesh, "output": a.output, "levels": a.levels,
-            "method": format!("{:?}", a.method).to_lowercase(), "page_size": a.page_size,
+            "method": a.method.name(), "page_size": a.page_size,
             "triangles": mesh.triangles.len(), "load_s": load_s, "voxelize_s": build_s,
             "nodes": built.node_count(), "leaves": built.nodes_per_level.last(),
             "nodes_per_level": built.nodes_per_level, "disk_bytes": built.disk_bytes,
@@ -285,6 +312,7 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
 }
 
 fn info_cmd(a: InfoArgs) -> Result<()> {
+    check_input(&a.file, "an .svo file")?;
     let tree = file::read(&a.file)?;
     let svo = file::SvoFile::open(&a.file)?;
     let (header, disk) = (&svo.header, svo.disk_bytes);

@@ -1,25 +1,36 @@
 //! `svocast render`: trace frames, shade, write the PNG and the raw targets.
 
-use super::{check_size, is_svo, load_input, mesh_settings, parse_algo, thread_pool, MethodArg};
+use super::args::{
+    algo_parser, check_input, parse_count, parse_levels, parse_megabytes, parse_positive, parse_side,
+    parse_threads, parse_vec3, CameraArgs,
+};
+use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
 use clap::ValueEnum;
 use glam::Vec3;
 use std::path::PathBuf;
 use std::time::Instant;
-use svocast::geom::RootCube;
 use svocast::octree::{NodeStore, Octree};
-use svocast::render::{output, shade, time_frames, Camera, Frame, Shading, Targets, View};
+use svocast::render::{output, shade, time_frames, Frame, ImageFormat, Shading, Targets, View};
 use svocast::store::Loader;
 use svocast::traverse::Algo;
-use svocast::util::stats;
+use svocast::util::{plural, stats};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub(crate) enum ViewArg {
+    /// The node colours, lit by a light at the eye.
     Shaded,
+    /// The node normals as colours (x, y, z as red, green, blue).
     Normals,
+    /// Distance from the eye, white (near) to black, stretched over the nearest
+    /// part of the model, so the detail close to the eye shows (thesis figure 5.6).
     DepthNear,
+    /// Distance from the eye, white to black over the whole model, nearest hit
+    /// to farthest (thesis figure 5.7).
     DepthFar,
+    /// Each node's index as a colour of its own: which node each pixel hit.
     Index,
+    /// Node visits per pixel as a heat map: where traversal works hardest.
     Cost,
 }
 
@@ -41,50 +52,42 @@ pub(crate) struct RenderArgs {
     /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
     /// Without it, the bundled Stanford bunny.
     pub(crate) input: Option<PathBuf>,
-    /// Output PNG (written to a temporary name, then renamed).
+    /// Output picture, PNG or JPEG as the extension says (.png, .jpg, .jpeg;
+    /// written to a temporary name, then renamed).
     #[arg(short, long, default_value = "render.png")]
     pub(crate) output: PathBuf,
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, value_name = "PIXELS", default_value_t = 1024, value_parser = parse_side, allow_negative_numbers = true)]
     pub(crate) width: u32,
-    #[arg(long, default_value_t = 768)]
+    #[arg(long, value_name = "PIXELS", default_value_t = 768, value_parser = parse_side, allow_negative_numbers = true)]
     pub(crate) height: u32,
-    /// Camera position (default: frames the model).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub(crate) eye: Option<Vec3>,
-    /// Point looked at (default: the model's centre).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub(crate) target: Option<Vec3>,
-    #[arg(long, value_parser = parse_vec3, default_value = "0,1,0", allow_hyphen_values = true)]
-    pub(crate) up: Vec3,
-    /// Vertical field of view, degrees.
-    #[arg(long, default_value_t = 40.0)]
-    pub(crate) fov: f32,
-    /// Depth at which rays stop (default: the leaves).
-    #[arg(long)]
+    #[command(flatten)]
+    pub(crate) camera: CameraArgs,
+    /// Depth at which rays stop, 0 (the root cube) to the leaves [default: the leaves].
+    #[arg(long, value_name = "D", value_parser = parse_count, allow_negative_numbers = true)]
     pub(crate) stop_depth: Option<u32>,
-    /// Traversal algorithm (default: the fastest).
-    #[arg(long, value_parser = parse_algo)]
+    /// Traversal algorithm [default: packet-fast].
+    #[arg(long, value_parser = algo_parser())]
     pub(crate) algo: Option<Algo>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub(crate) threads: Option<usize>,
+    /// Worker threads; 0 is one per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
+    pub(crate) threads: usize,
     /// Render this many frames and report timings.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = parse_positive, allow_negative_numbers = true)]
     pub(crate) frames: usize,
-    /// Octree depth when INPUT is a mesh [default: 9].
-    #[arg(long)]
+    /// Octree depth when INPUT is a mesh, 1 to 21 [default: 9].
+    #[arg(long, value_name = "N", value_parser = parse_levels, allow_negative_numbers = true)]
     pub(crate) levels: Option<u32>,
     /// Voxelization method when INPUT is a mesh [default: conservative].
     #[arg(long, value_enum)]
     pub(crate) method: Option<MethodArg>,
-    /// What the PNG shows.
+    /// What the picture shows.
     #[arg(long, value_enum, default_value_t = ViewArg::Shaded)]
     pub(crate) view: ViewArg,
     /// Write the depth target as a PFM (distance to the node entry; +inf = miss).
-    #[arg(long)]
+    #[arg(long, value_name = "FILE.pfm")]
     pub(crate) depth_out: Option<PathBuf>,
     /// Write the node-index target as raw little-endian u32 (0xFFFFFFFF = miss).
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub(crate) index_out: Option<PathBuf>,
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
@@ -103,15 +106,15 @@ pub(crate) struct RenderArgs {
     #[arg(long)]
     pub(crate) stream: bool,
     /// With --stream: cap on resident node data (storage + traversal), in MB
-    /// (default: room for the whole file).
-    #[arg(long, requires = "stream")]
+    /// [default: room for the whole file].
+    #[arg(long, value_name = "MB", requires = "stream", value_parser = parse_megabytes, allow_negative_numbers = true)]
     pub(crate) memory_budget: Option<f64>,
     /// With --stream: keep rendering after --frames until loading has finished.
     #[arg(long, requires = "stream")]
     pub(crate) until_loaded: bool,
     /// With --stream --until-loaded: once loaded, jump the eye here (same target)
     /// and render until loaded again, timing the jump.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, requires = "until_loaded")]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true, requires = "until_loaded")]
     pub(crate) jump: Option<Vec3>,
 }
 
@@ -119,18 +122,6 @@ pub(crate) struct RenderArgs {
 pub(crate) enum StoreArg {
     Paged,
     Flat,
-}
-
-fn parse_vec3(s: &str) -> Result<Vec3, String> {
-    let v: Vec<f32> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("{e}"))?;
-    match v[..] {
-        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Vec3::new(x, y, z)),
-        _ => Err(format!("expected three finite numbers X,Y,Z, got '{s}'")),
-    }
 }
 
 /// Where a render reads nodes from.
@@ -141,16 +132,14 @@ enum Source {
     Paged(Box<Loader>),
 }
 
-/// The checks every render makes before loading anything.
+/// The checks every render makes before loading anything (each flag's own
+/// value is judged as it is parsed).
 pub(crate) fn check(a: &RenderArgs) -> Result<()> {
-    check_size(a.width, a.height)?;
-    if a.frames == 0 {
-        bail!("--frames must be at least 1");
+    if let Some(p) = &a.input {
+        check_input(p, INPUT)?;
     }
-    if !(a.fov > 0.0 && a.fov < 180.0) {
-        bail!("--fov must be between 0 and 180 degrees");
-    }
-    Ok(())
+    ImageFormat::from_path(&a.output)?;
+    a.camera.check()
 }
 
 /// `svocast render` without `--stream`: the whole octree in memory.
@@ -179,23 +168,6 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
     }
 }
 
-/// The camera a render's flags describe, for a model in `root`.
-pub(crate) fn camera_for(a: &RenderArgs, root: &RootCube) -> Result<Camera> {
-    let framed = Camera::framing(root, a.width, a.height);
-    let camera = Camera::new(
-        a.eye.unwrap_or(framed.eye),
-        a.target.unwrap_or(framed.target),
-        a.up,
-        a.fov,
-        a.width,
-        a.height,
-    );
-    if !camera.is_valid() {
-        bail!("the camera is degenerate: --eye equals --target, or --up is parallel to the view direction");
-    }
-    Ok(camera)
-}
-
 fn render<S: NodeStore>(
     a: &RenderArgs,
     store: &S,
@@ -205,9 +177,9 @@ fn render<S: NodeStore>(
     store_kind: &str,
     load_s: f64,
 ) -> Result<()> {
-    let camera = camera_for(a, &store.root_cube())?;
+    let camera = a.camera.camera(store, a.width, a.height)?;
     let levels = store.levels();
-    let stop = a.stop_depth.unwrap_or(levels).min(levels);
+    let stop = stop_depth(a.stop_depth, levels, name);
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let view: View = a.view.into();
     // Only the targets something reads are filled.
@@ -227,12 +199,13 @@ fn render<S: NodeStore>(
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
     eprintln!(
-        "{name}: {}x{} {} rays, {} at stop depth {stop}/{levels}, {threads} threads, {} frames: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        "{name}: {}x{} {} rays, {} at stop depth {stop}/{levels}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
         a.width,
         a.height,
         rays,
         algo.name(),
-        a.frames,
+        plural(threads, "thread"),
+        plural(a.frames, "frame"),
         rays / median / 1e3,
         a.output.display()
     );
@@ -273,7 +246,7 @@ fn traversal_stats(frame: &Frame, width: u32, height: u32) -> [(&'static str, f6
 
 /// Writes the PNG and whichever render targets were asked for.
 pub(crate) fn write_outputs(a: &RenderArgs, frame: &Frame, pixels: &[u32]) -> Result<()> {
-    output::write_png(&a.output, a.width, a.height, pixels)?;
+    output::write_image(&a.output, a.width, a.height, pixels)?;
     if let Some(p) = &a.depth_out {
         output::write_depth(p, frame)?;
     }

@@ -3,8 +3,8 @@
 //! frame's nearest depth sets the desired depth of the next request, so that one
 //! node covers about one pixel.
 
-use super::render::{camera_for, check, write_outputs, RenderArgs};
-use super::{is_svo, mesh_settings, thread_pool};
+use super::render::{check, write_outputs, RenderArgs};
+use super::{is_svo, load_coarse, mesh_settings, stop_depth, thread_pool};
 use anyhow::{bail, Result};
 use std::time::Instant;
 use svocast::geom::RootCube;
@@ -12,7 +12,7 @@ use svocast::render::{shade, time_frames, Camera, Frame, Shading, Targets, View}
 use svocast::store::{Loader, Request, Streamer};
 use svocast::traverse::Algo;
 use svocast::util::error_chain as chain;
-use svocast::util::stats;
+use svocast::util::{plural, stats};
 
 /// The desired depth for a frame: one node per pixel at the nearest hit, or,
 /// before anything is hit, at the root cube's nearest point; `current` is the
@@ -35,16 +35,15 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
         bail!("--stream needs an .svo file (voxelize the mesh first)");
     };
     mesh_settings(a.input.as_ref(), a.levels, a.method)?;
-    if a.memory_budget.is_some_and(|mb| !(mb.is_finite() && mb > 0.0)) {
-        bail!("--memory-budget must be a positive number of MB");
-    }
     let (threads, pool) = thread_pool(a.threads)?;
     let budget = a.memory_budget.map(|mb| (mb * 1e6) as u64);
-    let store = Loader::open(path, budget)?;
+    let mut store = Loader::open(path, budget)?;
     let (root, levels) = (store.root(), store.levels());
     let disk = store.disk_bytes();
-    let mut camera = camera_for(a, &root)?;
-    let stop = a.stop_depth.unwrap_or(levels).min(levels);
+    let name = path.display().to_string();
+    load_coarse(&mut store, &a.camera);
+    let mut camera = a.camera.camera(&*store.snapshot(), a.width, a.height)?;
+    let stop = stop_depth(a.stop_depth, levels, &name);
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let streamer = Streamer::start(store);
     let t_start = Instant::now();
@@ -103,7 +102,7 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
         n += 1;
         if a.until_loaded && n >= a.frames && loaded {
             if let Some(eye) = jump.take() {
-                camera = Camera::new(eye, camera.target, a.up, a.fov, a.width, a.height);
+                camera = Camera::new(eye, camera.target, camera.up, camera.fov_deg, a.width, a.height);
                 jumped_at = Some(t_start.elapsed().as_secs_f64());
                 want = desired_depth(&Frame::default(), &camera, &root, levels, None);
                 request(&camera, want);
@@ -123,20 +122,21 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let rays = (a.width * a.height) as f64;
     let mb = |b: u64| b as f64 / 1e6;
     eprintln!(
-        "{}: streamed {n} frames ({}x{}, {}, {threads} threads): median {median:.2} ms; read {} pages ({:.1} MB) at {:.0} MB/s; {} resident pages ({:.1} MB of a {:.1} MB budget); {}",
-        path.display(),
+        "{name}: streamed {} ({}x{}, {}, {}): median {median:.2} ms; read {} ({:.1} MB) at {:.0} MB/s; {} resident ({:.1} MB of a {:.1} MB budget); {}",
+        plural(n, "frame"),
         a.width,
         a.height,
         algo.name(),
-        ls.pages_read,
+        plural(threads, "thread"),
+        plural(ls.pages_read as usize, "page"),
         mb(ls.bytes_read),
         mb(ls.bytes_read) / ls.read_seconds.max(1e-9),
-        last_snapshot.pages_resident,
+        plural(last_snapshot.pages_resident, "page"),
         mb(last_snapshot.resident_bytes()),
         mb(streamer.capacity_bytes()),
         match filled_at {
             Some(s) => format!("loading finished after {s:.2} s"),
-            None => format!("{} loads pending", streamer.pending()),
+            None => format!("{} pending", plural(streamer.pending(), "load")),
         }
     );
     if a.json {

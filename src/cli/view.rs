@@ -1,9 +1,15 @@
 //! `svocast view`: the interactive viewer over an .svo, a mesh or the bundled model.
 
-use super::{check_size, is_svo, load_input, mesh_settings, parse_algo, MethodArg};
+use super::args::{
+    algo_parser, check_input, parse_count, parse_levels, parse_megabytes, parse_seconds, parse_side,
+    parse_threads, CameraArgs,
+};
+use super::{is_svo, load_coarse, load_input, mesh_settings, stop_depth, threads, MethodArg, INPUT};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Duration;
+use svocast::render::Camera;
 use svocast::store::{Loader, Streamer};
 use svocast::traverse::Algo;
 use svocast::viewer::{self, Loaded, Options, Streamed, ViewerError};
@@ -13,80 +19,108 @@ pub(crate) struct ViewArgs {
     /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
     /// Without it, the bundled Stanford bunny.
     input: Option<PathBuf>,
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, value_name = "PIXELS", default_value_t = 1024, value_parser = parse_side, allow_negative_numbers = true)]
     width: u32,
-    #[arg(long, default_value_t = 768)]
+    #[arg(long, value_name = "PIXELS", default_value_t = 768, value_parser = parse_side, allow_negative_numbers = true)]
     height: u32,
-    /// Octree depth when INPUT is a mesh [default: 9].
-    #[arg(long)]
+    /// Where the view starts, as `svocast render` takes it.
+    #[command(flatten)]
+    camera: CameraArgs,
+    /// Octree depth when INPUT is a mesh, 1 to 21 [default: 9].
+    #[arg(long, value_name = "N", value_parser = parse_levels, allow_negative_numbers = true)]
     levels: Option<u32>,
     /// Voxelization method when INPUT is a mesh [default: conservative].
     #[arg(long, value_enum)]
     method: Option<MethodArg>,
     /// Start at this stop depth with automatic level of detail off.
-    #[arg(long)]
+    #[arg(long, value_name = "D", value_parser = parse_count, allow_negative_numbers = true)]
     stop_depth: Option<u32>,
-    /// Traversal algorithm to start with (default: the fastest; T cycles).
-    #[arg(long, value_parser = parse_algo)]
+    /// Traversal algorithm to start with [default: packet-fast; T cycles].
+    #[arg(long, value_parser = algo_parser())]
     algo: Option<Algo>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Run the commands in FILE (frames N, key NAME, hold NAME[+NAME] N, screenshot
-    /// PATH, quit), then exit.
-    #[arg(long)]
+    /// Worker threads; 0 is one per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
+    threads: usize,
+    /// Run the commands in FILE (frames N, key NAME, hold NAME[+NAME] N,
+    /// screenshot PATH, quit), then exit.
+    #[arg(long, value_name = "FILE", long_help = script_help())]
     script: Option<PathBuf>,
-    /// Cap on resident node data in MB when streaming an .svo (default: room for the whole file).
-    #[arg(long)]
+    /// Cap on resident node data in MB when streaming an .svo [default: room for the whole file].
+    #[arg(long, value_name = "MB", value_parser = parse_megabytes, allow_negative_numbers = true)]
     memory_budget: Option<f64>,
     /// Write per-frame timings (tab-separated) to FILE at exit.
     #[arg(long, hide = true)]
     frame_log: Option<PathBuf>,
     /// Move as if each frame took SECONDS (reproducible scripted fly-throughs).
-    #[arg(long, hide = true)]
+    #[arg(long, hide = true, value_parser = parse_seconds, allow_negative_numbers = true)]
     fixed_step: Option<f32>,
+    /// Make every frame take at least MS milliseconds (tests of key taps
+    /// shorter than a frame).
+    #[arg(long, hide = true)]
+    min_frame_ms: Option<u64>,
+}
+
+/// `--script`'s long help: the commands and every key name.
+fn script_help() -> String {
+    format!(
+        "Run the commands in FILE, one a line, then exit:\n  \
+         frames N         render N frames\n  \
+         key NAME         press and release a key\n  \
+         hold NAME N      hold a key down for N frames; NAME+NAME holds several\n  \
+         screenshot PATH  save the frame on screen (.png, .jpg or .jpeg)\n  \
+         quit             exit 0\n\
+         # starts a comment. Key names, in any case: {}.",
+        viewer::script::key_names_help()
+    )
 }
 
 pub(crate) fn run(a: ViewArgs) -> Result<()> {
-    if a.fixed_step.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
-        bail!("--fixed-step must be a non-negative number of seconds");
+    if let Some(p) = &a.input {
+        check_input(p, INPUT)?;
     }
-    check_size(a.width, a.height)?;
+    a.camera.check()?;
     let (levels, method) = mesh_settings(a.input.as_ref(), a.levels, a.method)?;
     let svo = a.input.as_ref().filter(|p| is_svo(p));
     if a.memory_budget.is_some() && svo.is_none() {
         bail!("--memory-budget applies to an .svo input, which streams (voxelize the mesh first)");
     }
-    if a.memory_budget.is_some_and(|mb| !(mb.is_finite() && mb > 0.0)) {
-        bail!("--memory-budget must be a positive number of MB");
-    }
     // Fail on a bad script or a missing display before spending time loading.
     let script = a.script.as_deref().map(viewer::script::load).transpose()?;
     viewer::check_display().map_err(with_hint)?;
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    if let Some(n) = a.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("starting worker threads")?;
-    }
-    let opts = |name: String| Options {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads(a.threads))
+        .build_global()
+        .context("starting worker threads")?;
+    let opts = |name: String, camera: Camera, levels: u32| Options {
         width: a.width,
         height: a.height,
+        stop_depth: a.stop_depth.map(|d| {
+            if d == 0 {
+                eprintln!("warning: --stop-depth 0 is the root cube alone; the viewer starts at depth 1");
+            }
+            stop_depth(Some(d), levels, &name)
+        }),
         name,
-        stop_depth: a.stop_depth,
+        camera: Some(camera),
         algo: a.algo,
         script,
         frame_log: a.frame_log.clone(),
         fixed_step: a.fixed_step,
+        min_frame: a.min_frame_ms.map(Duration::from_millis),
     };
     // An .svo streams through the page store; a mesh is voxelized in memory.
     if let Some(p) = svo {
-        let store = Loader::open(p, a.memory_budget.map(|mb| (mb * 1e6) as u64))?;
-        return viewer::run(&Streamed(Streamer::start(store)), opts(p.display().to_string()))
-            .map_err(with_hint);
+        let mut store = Loader::open(p, a.memory_budget.map(|mb| (mb * 1e6) as u64))?;
+        load_coarse(&mut store, &a.camera);
+        let camera = a.camera.camera(&*store.snapshot(), a.width, a.height)?;
+        let levels = store.levels();
+        let opts = opts(p.display().to_string(), camera, levels);
+        return viewer::run(&Streamed(Streamer::start(store)), opts).map_err(with_hint);
     }
     let (tree, name) = load_input(a.input.as_ref(), levels, method, false)?;
-    viewer::run(&Loaded(Arc::new(tree)), opts(name)).map_err(with_hint)
+    let camera = a.camera.camera(&tree, a.width, a.height)?;
+    let levels = tree.levels;
+    viewer::run(&Loaded(Arc::new(tree)), opts(name, camera, levels)).map_err(with_hint)
 }
 
 /// Window errors point to the way to render without one.

@@ -47,6 +47,9 @@ impl Mesh {
     /// Loads an OBJ (`.obj`) or PLY (`.ply`, `.ply.gz`) file, chosen by extension,
     /// and validates it. Missing textures are warnings on stderr.
     pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+        if path.is_dir() {
+            return Err(MeshError::new(path, "is a directory, not a mesh file (.obj, .ply or .ply.gz)"));
+        }
         let name = path.to_string_lossy().to_lowercase();
         let mesh = if name.ends_with(".obj") {
             obj::load(path)?

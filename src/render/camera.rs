@@ -48,8 +48,10 @@ impl Camera {
         }
     }
 
-    /// The default view of a model: eye = centre + (0.25, 0.2, 1.0)·extent looking
-    /// at the centre, fov 40°, as the Embree anchor frames a mesh's bounding box.
+    /// The Embree harness's framing of a root cube: eye = centre + (0.25, 0.2,
+    /// 1.0)·edge looking at the centre, fov 40°. It crops most models, so
+    /// svocast's default view is [`Camera::fit`]; this one stays for comparisons
+    /// with the harness and with earlier measurements (the "framed" camera).
     pub fn framing(cube: &RootCube, width: u32, height: u32) -> Camera {
         let c = cube.center();
         let eye = c + Vec3::new(0.25, 0.2, 1.0) * cube.size;

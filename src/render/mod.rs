@@ -1,15 +1,17 @@
 //! Rendering (thesis 4.2): a pinhole camera casts one ray per pixel into the
 //! octree, filling the thesis's two render targets, a node-index buffer and a
 //! depth buffer; a deferred pass then shades each pixel from its node's storage
-//! data. Tiles of pixels are the rayon work items; [`output`] writes pictures
-//! and targets to files.
+//! data. Tiles of pixels are the rayon work items; [`framing`] places the
+//! default camera; [`output`] writes pictures and targets to files.
 
 mod camera;
 mod frame;
+pub mod framing;
 pub mod output;
 mod shade;
 
 pub use camera::{Camera, LOD_HYSTERESIS};
 pub use frame::{time_frames, trace_frame, trace_frame_with, Frame, Targets};
-pub use output::OutputError;
+pub use framing::{model_bounds, Bounds};
+pub use output::{ImageFormat, OutputError};
 pub use shade::{pack, shade, unpack, Shading, View};

@@ -1,8 +1,8 @@
 //! The render targets and shaded pictures as files (thesis 4.2: the index and
-//! depth buffers the traversal fills, and the deferred pass's colours): PNG for
-//! pictures, raw little-endian u32 for the node-index target, PFM for the depth
-//! target. Every file is written to a temporary name and renamed, so a failed
-//! write leaves what was there.
+//! depth buffers the traversal fills, and the deferred pass's colours): PNG or
+//! JPEG for pictures, as the file's extension names, raw little-endian u32 for
+//! the node-index target, PFM for the depth target. Every file is written to a
+//! temporary name and renamed, so a failed write leaves what was there.
 
 use super::{unpack, Frame};
 use crate::util::{atomic, pfm};
@@ -17,12 +17,19 @@ pub enum OutputError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{}: cannot encode the PNG", path.display())]
+    #[error("{}: cannot encode the {format:?} picture", path.display())]
     Encode {
         path: PathBuf,
+        format: ImageFormat,
         #[source]
         source: image::ImageError,
     },
+    /// The file name does not end in an extension of a format written here.
+    #[error("{}: {}; pictures are written as {}", path.display(), match extension {
+        Some(e) => format!("'.{e}' is not a picture format svocast writes"),
+        None => "the name has no extension to say which picture format to write".into(),
+    }, ImageFormat::EXTENSIONS)]
+    Format { path: PathBuf, extension: Option<String> },
     #[error("{}: {len} values do not make a {width}x{height} picture", path.display())]
     Size { path: PathBuf, width: u32, height: u32, len: usize },
 }
@@ -31,14 +38,53 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io { path: path.to_path_buf(), source }
 }
 
-/// Writes packed 0x00RRGGBB pixels (rows top to bottom, as
-/// [`shade`](super::shade) makes them) as a PNG.
-pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<(), OutputError> {
-    write_rgb_png(path, width, height, pixels.iter().flat_map(|&p| unpack(p)).collect())
+/// The picture formats written here, chosen by the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageFormat {
+    Png,
+    /// At quality 90: the shading's smooth gradients band at image's default 75.
+    Jpeg,
 }
 
-/// Writes RGB bytes (rows top to bottom) as a PNG.
-pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> Result<(), OutputError> {
+impl ImageFormat {
+    /// The extensions [`ImageFormat::from_path`] accepts, for messages.
+    pub const EXTENSIONS: &'static str = ".png, .jpg or .jpeg";
+
+    /// The format `path`'s extension names (any case), or why there is none.
+    pub fn from_path(path: &Path) -> Result<ImageFormat, OutputError> {
+        let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+        match ext.as_deref().map(str::to_ascii_lowercase).as_deref() {
+            Some("png") => Ok(ImageFormat::Png),
+            Some("jpg" | "jpeg") => Ok(ImageFormat::Jpeg),
+            _ => Err(OutputError::Format { path: path.to_path_buf(), extension: ext }),
+        }
+    }
+}
+
+/// Writes packed 0x00RRGGBB pixels (rows top to bottom, as
+/// [`shade`](super::shade) makes them) in the format the extension names.
+pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<(), OutputError> {
+    let format = ImageFormat::from_path(path)?;
+    encode(path, format, width, height, pixels.iter().flat_map(|&p| unpack(p)).collect())
+}
+
+/// Writes RGB bytes (rows top to bottom) in the format the extension names.
+pub fn write_rgb_image(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> Result<(), OutputError> {
+    encode(path, ImageFormat::from_path(path)?, width, height, rgb)
+}
+
+/// Writes packed 0x00RRGGBB pixels as a PNG, whatever the name.
+pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<(), OutputError> {
+    encode(path, ImageFormat::Png, width, height, pixels.iter().flat_map(|&p| unpack(p)).collect())
+}
+
+fn encode(
+    path: &Path,
+    format: ImageFormat,
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+) -> Result<(), OutputError> {
     let len = rgb.len();
     let size = || OutputError::Size { path: path.to_path_buf(), width, height, len: len / 3 };
     if len % 3 != 0 {
@@ -46,8 +92,13 @@ pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> Resu
     }
     let img = image::RgbImage::from_raw(width, height, rgb).ok_or_else(size)?;
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|source| OutputError::Encode { path: path.to_path_buf(), source })?;
+    let encoded = match format {
+        ImageFormat::Png => img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png),
+        ImageFormat::Jpeg => {
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 90).encode_image(&img)
+        }
+    };
+    encoded.map_err(|source| OutputError::Encode { path: path.to_path_buf(), format, source })?;
     atomic::write_all(path, &bytes).map_err(io(path))
 }
 
@@ -107,5 +158,35 @@ mod tests {
         assert!(write_depth(&pfm, &no_depth).is_err());
         let e = write_index(&dir.path().join("missing/dir/i.u32"), &no_depth).unwrap_err();
         assert!(std::error::Error::source(&e).is_some(), "the I/O error is kept as the source");
+    }
+
+    #[test]
+    fn the_extension_names_the_picture_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let pixels = vec![0x0080_4020u32; 16 * 8];
+        for (name, format) in [
+            ("a.png", image::ImageFormat::Png),
+            ("b.JPG", image::ImageFormat::Jpeg),
+            ("c.jpeg", image::ImageFormat::Jpeg),
+        ] {
+            let p = dir.path().join(name);
+            write_image(&p, 16, 8, &pixels).unwrap();
+            let bytes = std::fs::read(&p).unwrap();
+            assert_eq!(image::guess_format(&bytes).unwrap(), format, "{name}");
+            let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
+            assert_eq!(img.dimensions(), (16, 8));
+            let px = img.get_pixel(3, 3).0;
+            assert!(px.iter().zip([0x80u8, 0x40, 0x20]).all(|(&a, b)| a.abs_diff(b) <= 2), "{name}: {px:?}");
+        }
+        for (name, needle) in [("d.tiff", "'.tiff' is not a picture format"), ("noext", "no extension")] {
+            let p = dir.path().join(name);
+            let e = write_image(&p, 16, 8, &pixels).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.contains(needle) && msg.contains(name) && msg.contains(".png, .jpg or .jpeg"),
+                "{msg}"
+            );
+            assert!(!p.exists(), "nothing written for a refused format");
+        }
     }
 }

@@ -19,3 +19,18 @@ pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
     }
     s
 }
+
+/// A count with its noun, singular for one: "1 thread", "2 threads".
+pub fn plural(n: usize, noun: &str) -> String {
+    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn plural_is_singular_for_one() {
+        assert_eq!(super::plural(1, "thread"), "1 thread");
+        assert_eq!(super::plural(0, "frame"), "0 frames");
+        assert_eq!(super::plural(2, "frame"), "2 frames");
+    }
+}

@@ -6,13 +6,17 @@ use super::scene::{Scene, StreamingStats};
 use super::script::Command;
 use super::ViewerError;
 use crate::octree::NodeStore;
-use crate::render::{output, shade, trace_frame, Frame, Shading, Targets, View};
+use crate::render::{model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View};
 use crate::traverse::Algo;
 use crate::util::{atomic, stats};
-use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
+use glam::Vec3;
+use minifb::{InputCallback, Key, MouseButton, MouseMode, Window, WindowOptions};
 use rayon::prelude::*;
+use std::cell::RefCell;
+use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// How the viewer starts.
@@ -22,6 +26,10 @@ pub struct Options {
     pub height: u32,
     /// Shown in the title bar.
     pub name: String,
+    /// Where the view starts (its eye, target, up and field of view; the
+    /// window's size is `width`×`height`); without it, [`Camera::fit`] of the
+    /// model with up +Y and a 40° field of view, `svocast render`'s default.
+    pub camera: Option<Camera>,
     /// A fixed stop depth to start with (automatic LOD off).
     pub stop_depth: Option<u32>,
     pub algo: Option<Algo>,
@@ -31,6 +39,43 @@ pub struct Options {
     /// Move as if every frame took this many seconds, so that a scripted
     /// fly-through takes the same path at any frame rate.
     pub fixed_step: Option<f32>,
+    /// Make every frame take at least this long (for tests of input that
+    /// arrives while a frame is being drawn).
+    pub min_frame: Option<Duration>,
+}
+
+/// The default field of view, as `svocast render`'s.
+pub const DEFAULT_FOV: f32 = 40.0;
+
+/// Key presses in the order the window saw them, however short. minifb calls
+/// [`InputCallback::set_key_state`] for every press and release as it reads
+/// the window's events, where `get_keys_pressed` compares the key states of
+/// two frames and so misses a press released before the next frame.
+#[derive(Default)]
+struct KeyEvents {
+    presses: VecDeque<Key>,
+    down: Vec<Key>,
+}
+
+/// The window's end of [`KeyEvents`]: the window owns its callback, the loop
+/// drains the same queue.
+struct KeyTap(Rc<RefCell<KeyEvents>>);
+
+impl InputCallback for KeyTap {
+    fn add_char(&mut self, _: u32) {}
+    fn set_key_state(&mut self, key: Key, down: bool) {
+        let mut e = self.0.borrow_mut();
+        let was_down = e.down.contains(&key);
+        if down && !was_down {
+            e.presses.push_back(key);
+            e.down.push(key);
+        } else if !down {
+            e.down.retain(|&k| k != key);
+        }
+        // A press of a key already down is X's auto-repeat (minifb asks for
+        // detectable auto-repeat, which sends presses without releases): one
+        // physical press takes effect once.
+    }
 }
 
 /// A frame step longer than this (a stall, a dragged window) moves the camera as
@@ -53,9 +98,15 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         })?;
     // Frames are paced by rendering, not by minifb's default 250 Hz sleep.
     window.set_target_fps(0);
+    let keys = Rc::new(RefCell::new(KeyEvents::default()));
+    window.set_input_callback(Box::new(KeyTap(keys.clone())));
 
     let first = scene.snapshot();
-    let mut ctl = Controls::new(first.root_cube(), first.levels(), w, h);
+    let start = match opts.camera {
+        Some(c) => Camera::new(c.eye, c.target, c.up, c.fov_deg, w, h),
+        None => Camera::fit(&model_bounds(&*first), Vec3::Y, DEFAULT_FOV, w, h),
+    };
+    let mut ctl = Controls::new(first.root_cube(), first.levels(), &start);
     drop(first);
     if let Some(d) = opts.stop_depth {
         ctl.auto_lod = false;
@@ -72,7 +123,11 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
     let mut mouse: Option<(f32, f32)> = None;
     let mut last = Instant::now();
     let mut title = Title::default();
-    eprintln!("svocast view: {} at {w}x{h}; press H for the controls", opts.name);
+    eprintln!(
+        "svocast view: {} at {w}x{h}, {}; press H for the controls",
+        opts.name,
+        crate::util::plural(rayon::current_num_threads(), "thread")
+    );
 
     let outcome = 'frames: loop {
         if !window.is_open() {
@@ -82,14 +137,19 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         let dt = opts.fixed_step.unwrap_or_else(|| (t0 - last).as_secs_f32().min(MAX_STEP));
         last = t0;
 
-        for key in window.get_keys_pressed(KeyRepeat::No) {
+        let pressed: Vec<Key> = keys.borrow_mut().presses.drain(..).collect();
+        for &key in &pressed {
             match handle_key(&mut ctl, key, &pixels, w, h) {
                 Ok(true) => break 'frames Ok(()),
                 Ok(false) => {}
                 Err(e) => break 'frames Err(e),
             }
         }
+        // A key pressed and released since the last frame still moves the
+        // camera for this one, as a scripted `key` does.
         let mut held = window.get_keys();
+        let tapped: Vec<Key> = pressed.iter().copied().filter(|k| !held.contains(k)).collect();
+        held.extend(tapped);
         if let Some(s) = &script {
             held.extend(s.held());
         }
@@ -126,6 +186,9 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         drop(store);
         if let Err(e) = window.update_with_buffer(&pixels, w as usize, h as usize) {
             break 'frames Err(ViewerError::Present(e));
+        }
+        if let Some(min) = opts.min_frame {
+            std::thread::sleep(min.saturating_sub(t0.elapsed()));
         }
         let t_end = Instant::now();
         let rec = FrameRecord {
@@ -217,7 +280,7 @@ fn next_shot_name() -> PathBuf {
 }
 
 fn write_png(path: &Path, w: u32, h: u32, pixels: &[u32]) -> Result<(), ViewerError> {
-    output::write_png(path, w, h, pixels).map_err(ViewerError::Screenshot)
+    output::write_image(path, w, h, pixels).map_err(ViewerError::Screenshot)
 }
 
 /// A running script: commands run between frames until one asks for frames.

@@ -3,6 +3,7 @@
 //! is indistinguishable from a real one.
 
 use crate::geom::RootCube;
+use crate::render::framing::view_basis;
 use crate::render::{Camera, View};
 use crate::traverse::Algo;
 use glam::Vec3;
@@ -52,9 +53,10 @@ const MAX_PITCH: f32 = 1.55;
 #[derive(Clone, Debug)]
 pub struct Controls {
     pub eye: Vec3,
-    /// Radians about +Y; 0 looks down −Z.
+    /// Radians about `up`; 0 looks along the default view's forward direction
+    /// flattened onto the horizon (−Z for a Y-up model).
     pub yaw: f32,
-    /// Radians above the horizon.
+    /// Radians above the horizon (the plane perpendicular to `up`).
     pub pitch: f32,
     pub fov_deg: f32,
     pub stop_depth: u32,
@@ -64,21 +66,27 @@ pub struct Controls {
     pub algo: Algo,
     /// Model units per second at normal speed.
     pub speed: f32,
+    /// Unit up vector: yaw turns about it, Q and E move along it.
+    up: Vec3,
+    /// Unit horizontal directions at yaw 0 and yaw +90°.
+    ahead: Vec3,
+    side: Vec3,
     root: RootCube,
 }
 
 impl Controls {
-    /// Starts looking along `svocast render`'s default view, from twice as far:
-    /// render's framing fills the picture, but a viewer starts with the whole model
-    /// in sight.
-    pub fn new(root: RootCube, levels: u32, width: u32, height: u32) -> Controls {
-        let c = Camera::framing(&root, width, height);
-        let f = c.forward();
-        Controls {
-            eye: c.target + (c.eye - c.target) * 2.0,
-            yaw: f.x.atan2(-f.z),
-            pitch: f.y.clamp(-1.0, 1.0).asin(),
-            fov_deg: c.fov_deg,
+    /// Starts at `start`'s eye, looking where it looks, with its up vector and
+    /// field of view: `svocast view` opens where `svocast render` would look.
+    pub fn new(root: RootCube, levels: u32, start: &Camera) -> Controls {
+        let (back, _, up) = view_basis(start.up);
+        let ahead = -back;
+        let side = ahead.cross(up);
+        let f = start.forward();
+        let mut c = Controls {
+            eye: start.eye,
+            yaw: f.dot(side).atan2(f.dot(ahead)),
+            pitch: f.dot(up).clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH),
+            fov_deg: start.fov_deg,
             stop_depth: levels,
             levels,
             auto_lod: true,
@@ -86,18 +94,23 @@ impl Controls {
             algo: Algo::fastest(),
             // Crossing the model takes about two seconds whatever its units.
             speed: 0.5 * root.size,
+            up,
+            ahead,
+            side,
             root,
-        }
+        };
+        c.yaw = c.yaw.rem_euclid(std::f32::consts::TAU);
+        c
     }
 
     pub fn forward(&self) -> Vec3 {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
-        Vec3::new(cp * sy, sp, -cp * cy)
+        (self.ahead * cy + self.side * sy) * cp + self.up * sp
     }
 
     pub fn camera(&self, width: u32, height: u32) -> Camera {
-        Camera::new(self.eye, self.eye + self.forward(), Vec3::Y, self.fov_deg, width, height)
+        Camera::new(self.eye, self.eye + self.forward(), self.up, self.fov_deg, width, height)
     }
 
     pub fn root(&self) -> RootCube {
@@ -158,8 +171,8 @@ impl Controls {
         self.yaw = self.yaw.rem_euclid(std::f32::consts::TAU);
 
         let f = self.forward();
-        let r = f.cross(Vec3::Y).normalize_or_zero();
-        let dir = f * axis(Key::S, Key::W) + r * axis(Key::A, Key::D) + Vec3::Y * axis(Key::Q, Key::E);
+        let r = f.cross(self.up).normalize_or_zero();
+        let dir = f * axis(Key::S, Key::W) + r * axis(Key::A, Key::D) + self.up * axis(Key::Q, Key::E);
         self.eye += dir.normalize_or_zero() * self.speed * fast * dt;
     }
 
@@ -179,7 +192,8 @@ mod tests {
     use super::*;
 
     fn controls() -> Controls {
-        Controls::new(RootCube { min: Vec3::ZERO, size: 2.0 }, 8, 320, 240)
+        let root = RootCube { min: Vec3::ZERO, size: 2.0 };
+        Controls::new(root, 8, &Camera::fit(&root.into(), Vec3::Y, 40.0, 320, 240))
     }
 
     #[test]
@@ -216,10 +230,11 @@ mod tests {
     }
 
     #[test]
-    fn starts_along_the_cli_view_and_movement_scales() {
+    fn starts_where_the_camera_looks_and_movement_scales() {
         let c = controls();
-        let framed = Camera::framing(&c.root(), 320, 240);
-        assert!((c.forward() - framed.forward()).length() < 1e-5);
+        let start = Camera::fit(&c.root().into(), Vec3::Y, 40.0, 320, 240);
+        assert!((c.forward() - start.forward()).length() < 1e-6);
+        assert_eq!(c.camera(320, 240).eye, start.eye);
         let mut m = c.clone();
         m.step(&[Key::W], 0.5, (0.0, 0.0), 240);
         assert!(((m.eye - c.eye).length() - 0.5 * m.speed).abs() < 1e-5);
@@ -229,5 +244,27 @@ mod tests {
         let mut l = c.clone();
         l.step(&[Key::Right], 0.1, (0.0, 0.0), 240);
         assert!(l.yaw != c.yaw && l.eye == c.eye);
+    }
+
+    #[test]
+    fn any_start_camera_and_up_vector_is_kept() {
+        let root = RootCube { min: Vec3::ZERO, size: 2.0 };
+        for (eye, target, up, fov) in [
+            (Vec3::new(3.0, 1.0, -2.0), Vec3::new(0.5, 0.2, 0.1), Vec3::Y, 55.0),
+            (Vec3::new(0.0, -4.0, 1.0), Vec3::ZERO, Vec3::Z, 30.0),
+            (Vec3::new(1.0, 2.0, 3.0), Vec3::new(-1.0, 0.0, 0.5), Vec3::new(0.0, 1.0, 1.0), 70.0),
+        ] {
+            let start = Camera::new(eye, target, up, fov, 64, 48);
+            let c = Controls::new(root, 8, &start);
+            let cam = c.camera(64, 48);
+            assert_eq!(cam.eye, start.eye);
+            assert!((cam.forward() - start.forward()).length() < 1e-5, "{up}");
+            assert!((cam.true_up() - start.true_up()).length() < 1e-5, "{up}");
+            assert_eq!(cam.fov_deg, fov);
+            // Q and E move along the given up vector.
+            let mut e = c.clone();
+            e.step(&[Key::E], 1.0, (0.0, 0.0), 48);
+            assert!(((e.eye - c.eye).normalize() - up.normalize()).length() < 1e-5);
+        }
     }
 }

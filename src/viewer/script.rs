@@ -4,12 +4,16 @@
 //! ```text
 //! # comment
 //! frames N          render N frames
-//! key NAME          press and release a key (minifb `Key` names: W, Minus, Key1, Escape)
+//! key NAME          press and release a key (W, Minus, 1, Esc; any case)
 //! hold NAME N       hold a key down for N frames (a fly-through); NAME+NAME holds several
-//! screenshot PATH   save the frame on screen as a PNG
+//! screenshot PATH   save the frame on screen (.png, .jpg or .jpeg)
 //! quit              exit 0
 //! ```
+//!
+//! Key names are minifb's `Key` names or the friendlier aliases in [`ALIASES`],
+//! in any case; [`key_names_help`] lists them all.
 
+use crate::render::ImageFormat;
 use minifb::Key;
 use std::path::{Path, PathBuf};
 
@@ -80,7 +84,13 @@ fn parse_line(line: &str) -> Result<Command, Problem> {
         ("key", [k]) => Command::Key(key(k)?),
         ("hold", [k, n]) => Command::Hold(k.split('+').map(key).collect::<Result<_, _>>()?, count(n)?),
         // A path may contain spaces.
-        ("screenshot", [_, ..]) => Command::Screenshot(PathBuf::from(line["screenshot".len()..].trim())),
+        ("screenshot", [_, ..]) => {
+            let path = PathBuf::from(line["screenshot".len()..].trim());
+            if let Err(e) = ImageFormat::from_path(&path) {
+                return Err(Problem(crate::util::error_chain(&e)));
+            }
+            Command::Screenshot(path)
+        }
         ("quit", []) => Command::Quit,
         ("frames" | "key" | "hold" | "screenshot" | "quit", _) => {
             return Err(Problem(
@@ -92,7 +102,7 @@ fn parse_line(line: &str) -> Result<Command, Problem> {
 }
 
 fn unknown_key(name: &str) -> String {
-    format!("unknown key '{name}' (minifb Key names, e.g. W, Minus, Equal, Key1, Escape)")
+    format!("unknown key '{name}' (key names: {})", key_names_help())
 }
 
 macro_rules! key_names {
@@ -114,9 +124,83 @@ key_names! {
     LeftAlt RightAlt LeftSuper RightSuper
 }
 
-/// A `minifb::Key` from its variant name (exact case).
+/// Friendlier names for keys, as people write them: digits as themselves,
+/// the usual short forms, and the symbols on the keys the viewer uses.
+pub const ALIASES: &[(&str, Key)] = &[
+    ("0", Key::Key0),
+    ("1", Key::Key1),
+    ("2", Key::Key2),
+    ("3", Key::Key3),
+    ("4", Key::Key4),
+    ("5", Key::Key5),
+    ("6", Key::Key6),
+    ("7", Key::Key7),
+    ("8", Key::Key8),
+    ("9", Key::Key9),
+    ("esc", Key::Escape),
+    ("return", Key::Enter),
+    ("shift", Key::LeftShift),
+    ("ctrl", Key::LeftCtrl),
+    ("control", Key::LeftCtrl),
+    ("alt", Key::LeftAlt),
+    ("super", Key::LeftSuper),
+    ("-", Key::Minus),
+    ("=", Key::Equal),
+    ("+", Key::NumPadPlus),
+    ("plus", Key::NumPadPlus),
+    ("pgup", Key::PageUp),
+    ("pgdn", Key::PageDown),
+    ("del", Key::Delete),
+    ("ins", Key::Insert),
+];
+
+/// A `minifb::Key` from its variant name or an [`ALIASES`] name, in any case.
 pub fn key_from_name(name: &str) -> Option<Key> {
-    KEYS.iter().find(|(n, _)| *n == name).map(|&(_, k)| k)
+    KEYS.iter().chain(ALIASES).find(|(n, _)| n.eq_ignore_ascii_case(name)).map(|&(_, k)| k)
+}
+
+/// Every accepted key name, runs such as A–Z written as ranges, each key's
+/// aliases in brackets after it; for the help text and error messages.
+pub fn key_names_help() -> String {
+    let aliases = |k: Key| -> String {
+        let a: Vec<&str> = ALIASES.iter().filter(|&&(_, x)| x == k).map(|&(n, _)| n).collect();
+        if a.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", a.join("/"))
+        }
+    };
+    let mut out: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < KEYS.len() {
+        // A run of names that differ only in a trailing count (Key0..Key9,
+        // F1..F15, NumPad0..NumPad9) or single letters (A..Z).
+        let stem = |n: &str| n.trim_end_matches(|c: char| c.is_ascii_digit()).to_string();
+        let letter = |n: &str| n.len() == 1 && n.chars().all(|c| c.is_ascii_uppercase());
+        let (name, _) = KEYS[i];
+        let same = |n: &str| {
+            if letter(name) {
+                letter(n)
+            } else {
+                stem(n) == stem(name) && stem(n).len() < n.len()
+            }
+        };
+        let mut j = i + 1;
+        while j < KEYS.len() && same(KEYS[j].0) {
+            j += 1;
+        }
+        if j - i >= 3 {
+            let last = KEYS[j - 1].0;
+            let digits = name.starts_with("Key");
+            out.push(format!("{name}–{last}{}", if digits { " (or 0–9)" } else { "" }));
+        } else {
+            for &(n, k) in &KEYS[i..j] {
+                out.push(format!("{n}{}", aliases(k)));
+            }
+        }
+        i = j;
+    }
+    out.join(", ")
 }
 
 #[cfg(test)]
@@ -155,5 +239,66 @@ mod tests {
         for &(n, k) in KEYS {
             assert_eq!(format!("{k:?}"), n);
         }
+    }
+
+    #[test]
+    fn key_names_are_forgiving_and_all_listed() {
+        for (name, key) in [
+            ("minus", Key::Minus),
+            ("MINUS", Key::Minus),
+            ("-", Key::Minus),
+            ("1", Key::Key1),
+            ("key1", Key::Key1),
+            ("Shift", Key::LeftShift),
+            ("leftshift", Key::LeftShift),
+            ("ESC", Key::Escape),
+            ("escape", Key::Escape),
+            ("p", Key::P),
+            ("numpadplus", Key::NumPadPlus),
+            ("+", Key::NumPadPlus),
+        ] {
+            assert_eq!(key_from_name(name), Some(key), "{name}");
+        }
+        assert_eq!(key_from_name("Minsu"), None);
+        assert_eq!(
+            parse("key shift\nhold SHIFT+w 2\nkey esc\n").unwrap(),
+            vec![
+                Command::Key(Key::LeftShift),
+                Command::Hold(vec![Key::LeftShift, Key::W], 2),
+                Command::Key(Key::Escape)
+            ]
+        );
+        let help = key_names_help();
+        for want in [
+            "A–Z",
+            "Key0–Key9 (or 0–9)",
+            "F1–F15",
+            "NumPad0–NumPad9",
+            "Escape (esc)",
+            "LeftShift (shift)",
+            "Minus (-)",
+        ] {
+            assert!(help.contains(want), "{want} in {help}");
+        }
+        // Every name outside those ranges is an entry of its own, with its aliases.
+        let entries: Vec<&str> = help.split(", ").collect();
+        let entry = |name: &str| entries.iter().find(|e| e.split(' ').next() == Some(name)).copied();
+        let digits = |t: &str| !t.is_empty() && t.chars().all(|c| c.is_ascii_digit());
+        let in_range = |n: &str| {
+            n.len() == 1 || ["Key", "F", "NumPad"].iter().any(|p| n.strip_prefix(p).is_some_and(digits))
+        };
+        for &(n, k) in KEYS.iter().filter(|(n, _)| !in_range(n)) {
+            let e = entry(n).unwrap_or_else(|| panic!("{n} listed in {help}"));
+            for &(a, _) in ALIASES.iter().filter(|&&(_, x)| x == k) {
+                assert!(e.contains(&format!("({a}")) || e.contains(&format!("/{a}")), "{a} with {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_screenshot_must_name_a_picture_format() {
+        let e = parse("frames 1\nscreenshot shot.tiff\n").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains(".tiff"), "{e}");
+        assert!(parse("screenshot a.JPG\n").is_ok());
     }
 }
