@@ -197,3 +197,148 @@ fn a_display_that_cannot_be_opened_is_an_error_not_a_panic() {
     assert!(!err.contains("panicked"), "must not panic: {err}");
     assert!(err.contains("svocast render"), "{err}");
 }
+
+/// Runs xdotool on `display` with `args`; a missing xdotool fails the test.
+fn xdotool(display: &str, args: &[&str]) -> Output {
+    Command::new("xdotool").args(args).env("DISPLAY", display).output().unwrap_or_else(|e| {
+        panic!("cannot run xdotool ({e}): the key-tap test needs it; install it with `apt-get install -y xdotool`")
+    })
+}
+
+#[test]
+fn key_taps_shorter_than_a_frame_take_effect_once_each() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    // Frames of at least 250 ms, so every tap below (20 ms down) begins and
+    // ends between two frames: reading the key state once a frame misses it.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_svocast"))
+        .args(["view", "--levels", "6", "--width", "160", "--height", "120", "--stop-depth", "6"])
+        .args(["--min-frame-ms", "250"])
+        .current_dir(dir.path())
+        .env("DISPLAY", &x.display)
+        .env_remove("WAYLAND_DISPLAY")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let start = Instant::now();
+    let window = loop {
+        let o = xdotool(&x.display, &["search", "--name", "^svocast"]);
+        if let Some(id) = String::from_utf8_lossy(&o.stdout).lines().next() {
+            break id.to_string();
+        }
+        if start.elapsed() > Duration::from_secs(60) || child.try_wait().expect("waits").is_some() {
+            let _ = child.kill();
+            panic!("no svocast window appeared: {:?}", child.wait_with_output().map(|o| o.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    // Without a window manager nothing gives the window the keyboard.
+    assert!(xdotool(&x.display, &["windowfocus", "--sync", &window]).status.success());
+    std::thread::sleep(Duration::from_millis(600));
+    let tap = |keys: &[&str]| {
+        let mut args = Vec::new();
+        for (i, k) in keys.iter().enumerate() {
+            if i > 0 {
+                args.extend(["sleep", "0.03"]);
+            }
+            args.extend(["keydown", k, "sleep", "0.02", "keyup", k]);
+        }
+        let o = xdotool(&x.display, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::thread::sleep(Duration::from_millis(700));
+    };
+    tap(&["h"]); // once: the controls are printed once
+    tap(&["minus", "minus"]); // two quick presses, both inside one frame: depth 6 to 4
+    tap(&["2"]); // the normals view
+    tap(&["Escape"]); // quits
+    let quit = Instant::now();
+    while child.try_wait().expect("waits").is_none() {
+        if quit.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("a tapped Escape did not quit: {:?}", child.wait_with_output().map(|o| o.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().expect("output");
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert_eq!(out.matches("svocast view controls:").count(), 1, "one H tap, one help: {out}");
+    let changes: Vec<&str> = err.lines().filter(|l| l.starts_with("view: ")).collect();
+    assert_eq!(
+        changes,
+        [
+            "view: depth 5/6 | packet-fast | shaded",
+            "view: depth 4/6 | packet-fast | shaded",
+            "view: depth 4/6 | packet-fast | normals"
+        ],
+        "two Minus taps lower the depth twice, 2 once: {err}"
+    );
+    // The frames really were longer than the taps.
+    let median: f64 = err
+        .split("frame median ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no frame summary: {err}"));
+    assert!(median >= 240.0, "frames of at least 250 ms: {median}");
+}
+
+/// The bounding box of the pixels that are not `bg`: (min x, min y, max x, max y).
+fn model_box(img: &image::RgbImage, bg: [u8; 3]) -> (u32, u32, u32, u32) {
+    let mut b = (u32::MAX, u32::MAX, 0, 0);
+    for (x, y, p) in img.enumerate_pixels() {
+        if p.0 != bg {
+            b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+        }
+    }
+    b
+}
+
+fn render(dir: &Path, args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_svocast"))
+        .arg("render")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn the_viewer_opens_where_render_looks() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.txt"), "frames 2\nscreenshot view.png\nquit\n").unwrap();
+    let size = ["--levels", "8", "--width", "320", "--height", "240"];
+    let cameras: [&[&str]; 2] =
+        [&[], &["--eye", "0.3,0.2,0.1", "--target", "0,0.1,0", "--up", "0,0,1", "--fov", "60"]];
+    for camera in cameras {
+        // At the leaves, as render draws, with automatic LOD off.
+        let mut args = vec!["--stop-depth", "8", "--script", "s.txt"];
+        args.extend(size);
+        args.extend(camera);
+        let o = view(Some(&x.display), dir.path(), &args);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut args = vec!["-o", "render.png"];
+        args.extend(size);
+        args.extend(camera);
+        render(dir.path(), &args);
+        let (v, r) = (rgb(&dir.path().join("view.png")), rgb(&dir.path().join("render.png")));
+        let bg = [24, 26, 32];
+        let (vb, rb) = (model_box(&v, bg), model_box(&r, bg));
+        // The viewer keeps its camera as eye, yaw and pitch: the same view up
+        // to rounding, which may move an edge pixel.
+        let near = |a: u32, b: u32| a.abs_diff(b) <= 1;
+        assert!(
+            near(vb.0, rb.0) && near(vb.1, rb.1) && near(vb.2, rb.2) && near(vb.3, rb.3),
+            "{camera:?}: view {vb:?}, render {rb:?}"
+        );
+        let differ = differing_pixels(&v, &r);
+        assert!(differ < 320 * 240 / 100, "{camera:?}: {differ} pixels differ");
+        if camera.is_empty() {
+            assert!(vb.0 > 0 && vb.1 > 0 && vb.2 < 319 && vb.3 < 239, "the whole model in view: {vb:?}");
+        }
+    }
+}

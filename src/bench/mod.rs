@@ -12,7 +12,7 @@
 pub mod chart;
 
 use crate::octree::Octree;
-use crate::render::{model_bounds, time_frames, Camera, Frame, Targets};
+use crate::render::{time_frames, Camera, Frame, Targets};
 use crate::store::{file, Loader, SvoError};
 use crate::traverse::Algo;
 use crate::util::stats;
@@ -85,12 +85,10 @@ pub struct Step<'a> {
     pub height: u32,
 }
 
-/// The bench's field of view (`svocast render`'s default).
-pub const FOV: f32 = 40.0;
-
-/// Times every traversal on every model at every resolution from the model's
-/// default view ([`Camera::fit`], as `svocast render` frames it): `frames`
-/// frames after a warm-up one, each record giving the median. Runs on the
+/// Times every traversal on every model at every resolution from the framed
+/// view ([`Camera::framing`], the Embree harness's, so that figures stay
+/// comparable with earlier ones and with Embree): `frames` frames after a
+/// warm-up one, each record giving the median. Runs on the
 /// current rayon pool, whose size the caller gives as `threads`; `progress`
 /// hears of each record before it is timed, and once more when all are done.
 pub fn measure(
@@ -106,12 +104,11 @@ pub fn measure(
     let total = models.len() * Algo::ALL.len() * resolutions.len();
     for m in models {
         let snapshot = m.loader.snapshot();
-        let bounds = model_bounds(&m.tree);
         for &algo in Algo::ALL {
             for &(w, h) in resolutions {
                 let done = records.len();
                 progress(Step { done, total, model: &m.name, algo, width: w, height: h });
-                let camera = Camera::fit(&bounds, glam::Vec3::Y, FOV, w, h);
+                let camera = Camera::framing(&m.tree.root, w, h);
                 let (stop, targets) = (m.tree.levels, Targets::default());
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, frames);

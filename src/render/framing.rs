@@ -160,12 +160,14 @@ mod tests {
                             xmax = xmax.max(x.abs());
                             ymax = ymax.max(y.abs());
                         }
-                        assert!(
-                            xmax <= FIT_MARGIN + 1e-3 && ymax <= FIT_MARGIN + 1e-3,
-                            "{b:?} {w}x{h} {fov}"
-                        );
+                        // f32 rounding of an eye far from the origin but near a
+                        // small box (a wide field of view) moves its projection.
+                        let ulps =
+                            8.0 * f32::EPSILON * c.eye.abs().max_element() / (c.eye - c.target).length();
+                        let tol = 1e-3 + ulps;
+                        assert!(xmax <= FIT_MARGIN + tol && ymax <= FIT_MARGIN + tol, "{b:?} {w}x{h} {fov}");
                         // As near as the rule allows: one direction touches the margin.
-                        assert!(xmax.max(ymax) > FIT_MARGIN - 1e-3, "{b:?} {w}x{h} {fov}: {xmax} {ymax}");
+                        assert!(xmax.max(ymax) > FIT_MARGIN - tol, "{b:?} {w}x{h} {fov}: {xmax} {ymax}");
                         assert!((project(&c, b.center()).0).abs() < 1e-4, "centred");
                     }
                 }
