@@ -299,6 +299,34 @@ fn the_default_render_shows_each_model_whole_and_centred() {
 }
 
 #[test]
+fn render_reports_its_camera_as_flags_that_reproduce_it() {
+    let d = tmp();
+    let (png, a, b) = (d.path().join("r.png"), d.path().join("a.u32"), d.path().join("b.u32"));
+    let small = ["--levels", "6", "--width", "96", "--height", "64", "-o", s(&png)];
+    let o = svocast(&[&["render"], &small[..], &["--index-out", s(&a)]].concat());
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let line = err.lines().find_map(|l| l.strip_prefix("camera: ")).unwrap_or_else(|| panic!("{err}"));
+    let flags: Vec<&str> = line.split(' ').collect();
+    assert_eq!(
+        flags.iter().step_by(2).copied().collect::<Vec<_>>(),
+        ["--eye", "--target", "--up", "--fov"],
+        "{line}"
+    );
+    assert!(line.ends_with("--up 0,1,0 --fov 40"), "the defaults: {line}");
+    let mut again = vec!["render"];
+    again.extend(small);
+    again.extend(["--index-out", s(&b)]);
+    again.extend(&flags);
+    ok(&svocast(&again));
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "the same picture from the flags: {line}"
+    );
+}
+
+#[test]
 fn help_describes_every_argument_and_value() {
     let help = |args: &[&str]| ok(&svocast(args));
     let info = help(&["info", "--help"]);

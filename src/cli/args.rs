@@ -78,7 +78,8 @@ fn degenerate(eye: Vec3, target: Vec3, up: Vec3, target_is: &str) -> Result<()> 
     Ok(())
 }
 
-fn show(v: Vec3) -> String {
+/// A point or direction as `--eye` and its kin take it.
+pub(crate) fn show(v: Vec3) -> String {
     format!("{},{},{}", v.x, v.y, v.z)
 }
 

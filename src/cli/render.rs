@@ -2,7 +2,7 @@
 
 use super::args::{
     algo_parser, check_input, parse_count, parse_levels, parse_megabytes, parse_positive, parse_side,
-    parse_threads, parse_vec3, CameraArgs,
+    parse_threads, parse_vec3, show, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
@@ -208,6 +208,15 @@ fn render<S: NodeStore>(
         plural(a.frames, "frame"),
         rays / median / 1e3,
         a.output.display()
+    );
+    // The camera as flags, so that `view`, a later `render` or the Embree
+    // harness can be given the same view.
+    eprintln!(
+        "camera: --eye {} --target {} --up {} --fov {}",
+        show(camera.eye),
+        show(camera.target),
+        show(camera.up),
+        camera.fov_deg
     );
     if a.stats {
         let line: Vec<String> =
