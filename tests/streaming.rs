@@ -157,6 +157,7 @@ fn page_sizes_must_be_powers_of_two() {
         "--page-size",
         "1000",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    // A usage error, judged as the flag is parsed, before the mesh is read.
+    assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("power of two"));
 }
