@@ -103,3 +103,13 @@ fn dragon_full_ply_gz_loads() {
     assert_eq!((mesh.positions.len(), mesh.triangles.len()), ply_gz_counts(&path));
     assert_eq!(mesh.triangles.len(), 871_414, "the full dragon, not a decimated one");
 }
+
+#[test]
+fn a_directory_is_named_as_one() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("model.obj");
+    std::fs::create_dir(&dir).unwrap();
+    let e = Mesh::load(&dir).unwrap_err().to_string();
+    assert!(e.contains("model.obj") && e.contains("is a directory"), "{e}");
+    assert!(!e.contains("unknown mesh format"), "{e}");
+}

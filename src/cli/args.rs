@@ -65,7 +65,10 @@ impl CameraArgs {
 fn degenerate(eye: Vec3, target: Vec3, up: Vec3, target_is: &str) -> Result<()> {
     let f = target - eye;
     if f.length() <= f32::EPSILON * eye.abs().max_element().max(1.0) {
-        bail!("--eye {} is {target_is}, so the camera has no direction to look in", show(eye));
+        bail!(
+            "--eye {} is the same point as {target_is}, so the camera has no direction to look in",
+            show(eye)
+        );
     }
     if f.normalize().cross(up.normalize()).length() < 1e-6 {
         bail!(

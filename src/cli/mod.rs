@@ -37,7 +37,7 @@ enum Command {
     Voxelize(VoxelizeArgs),
     /// Describe an .svo file.
     Info(InfoArgs),
-    /// Render an octree (or a mesh, voxelized in memory) to a PNG.
+    /// Render an octree (or a mesh, voxelized in memory) to a PNG or JPEG picture.
     Render(render::RenderArgs),
     /// Open a window and fly around an octree (or a mesh, voxelized in memory).
     #[cfg(feature = "viewer")]

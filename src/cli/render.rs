@@ -23,7 +23,9 @@ pub(crate) enum ViewArg {
     /// The node normals as colours (x, y, z as red, green, blue).
     Normals,
     /// Distance from the eye, white (near) to black, stretched over the nearest
-    /// part of the model, so the detail close to the eye shows (thesis figure 5.6).
+    /// part of the model: from the nearest hit to a tenth of the way to the
+    /// farthest, black beyond, so the detail close to the eye shows (thesis
+    /// figure 5.6).
     DepthNear,
     /// Distance from the eye, white to black over the whole model, nearest hit
     /// to farthest (thesis figure 5.7).

@@ -17,7 +17,7 @@ pub enum OutputError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{}: cannot encode the {format:?} picture", path.display())]
+    #[error("{}: cannot encode the {} picture", path.display(), format.name())]
     Encode {
         path: PathBuf,
         format: ImageFormat,
@@ -49,6 +49,14 @@ pub enum ImageFormat {
 impl ImageFormat {
     /// The extensions [`ImageFormat::from_path`] accepts, for messages.
     pub const EXTENSIONS: &'static str = ".png, .jpg or .jpeg";
+
+    /// The format's name, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImageFormat::Png => "PNG",
+            ImageFormat::Jpeg => "JPEG",
+        }
+    }
 
     /// The format `path`'s extension names (any case), or why there is none.
     pub fn from_path(path: &Path) -> Result<ImageFormat, OutputError> {
