@@ -6,7 +6,9 @@
 
 use std::path::PathBuf;
 use svocast::mesh::Mesh;
-use svocast::render::{output, shade, trace_frame, Camera, Frame, Shading, Targets};
+use svocast::render::{
+    model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, DEFAULT_FOV,
+};
 use svocast::store::{file, Loader};
 use svocast::traverse::Algo;
 use svocast::voxelize::{Method, Options};
@@ -25,11 +27,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let built = svocast::bake::voxelize_to_file(&mesh, &opts, &svo, file::DEFAULT_PAGE_SIZE)?;
 
     // Load every subspace through the page table (thesis 3.2) and trace one
-    // frame from the default view with the fastest traversal.
+    // frame from the default view (`svocast render`'s: the whole model, centred,
+    // up +Y, 40° field of view) with the fastest traversal.
     let loader = Loader::open_full(&svo)?;
     std::fs::remove_file(&svo)?;
     let snapshot = loader.snapshot();
-    let camera = Camera::framing(&loader.root(), 640, 480);
+    let camera = Camera::fit(&model_bounds(&*snapshot), glam::Vec3::Y, DEFAULT_FOV, 640, 480);
     let mut frame = Frame::default();
     trace_frame(Algo::fastest(), &*snapshot, &camera, loader.levels(), Targets::default(), &mut frame);
 

@@ -7,7 +7,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use glam::Vec3;
 use std::path::Path;
 use svocast::octree::NodeStore;
-use svocast::render::{model_bounds, Camera};
+use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
 use svocast::traverse::Algo;
 use svocast::voxelize::MAX_LEVELS;
 
@@ -28,7 +28,7 @@ pub(crate) struct CameraArgs {
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, default_value = "0,1,0", allow_hyphen_values = true)]
     pub(crate) up: Vec3,
     /// Vertical field of view in degrees, more than 0 and less than 180.
-    #[arg(long, value_name = "DEG", value_parser = parse_fov, default_value_t = 40.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", value_parser = parse_fov, default_value_t = DEFAULT_FOV, allow_negative_numbers = true)]
     pub(crate) fov: f32,
 }
 

@@ -22,6 +22,10 @@ use glam::Vec3;
 /// reach: the rest is a border the model never touches.
 pub const FIT_MARGIN: f32 = 0.9;
 
+/// The default vertical field of view, degrees (`svocast render`'s and
+/// `svocast view`'s; the Embree harness's too).
+pub const DEFAULT_FOV: f32 = 40.0;
+
 /// Depth of the cells whose union bounds the model: 1/64 of the root cube,
 /// and at most 8^6 cells to visit however deep the tree.
 pub const BOUNDS_DEPTH: u32 = 6;

@@ -6,7 +6,9 @@ use super::scene::{Scene, StreamingStats};
 use super::script::Command;
 use super::ViewerError;
 use crate::octree::NodeStore;
-use crate::render::{model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View};
+use crate::render::{
+    model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View, DEFAULT_FOV,
+};
 use crate::traverse::Algo;
 use crate::util::{atomic, stats};
 use glam::Vec3;
@@ -43,9 +45,6 @@ pub struct Options {
     /// arrives while a frame is being drawn).
     pub min_frame: Option<Duration>,
 }
-
-/// The default field of view, as `svocast render`'s.
-pub const DEFAULT_FOV: f32 = 40.0;
 
 /// Key presses in the order the window saw them, however short. minifb calls
 /// [`InputCallback::set_key_state`] for every press and release as it reads
