@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Voxelize a spatial chunk at a time into the file (thesis 3.1.2, 5.1).
     let svo = std::env::temp_dir().join(format!("render_mesh-{}.svo", std::process::id()));
     let opts = Options { levels: 8, method: Method::Conservative, progress: None };
-    let built = svocast::bake::voxelize_to_file(&mesh, &opts, &svo, file::DEFAULT_PAGE_SIZE)?;
+    let built = svocast::bake::voxelize_to_file(&mesh, &opts, &svo, file::WriteOptions::default())?;
 
     // Load every subspace through the page table (thesis 3.2) and trace one
     // frame from the default view with the fastest traversal.

@@ -105,8 +105,9 @@ fn damaged_pages_fail_a_full_load_and_stay_coarse_while_streaming() {
     let n = bytes.len();
     // A bit in page 1, which holds coarse subspaces every view loads.
     let nodes_start = svocast::store::file::SvoFile::open(&svo).unwrap().node_offset() as usize;
-    assert!(nodes_start + 16 * info["nodes"].as_u64().unwrap() as usize <= n);
-    bytes[nodes_start + 128 * 16 + 21] ^= 0x08;
+    let node_bytes = svocast::octree::NODE_BYTES as usize;
+    assert!(nodes_start + node_bytes * info["nodes"].as_u64().unwrap() as usize <= n);
+    bytes[nodes_start + 128 * node_bytes + 21] ^= 0x08;
     std::fs::write(&svo, &bytes).unwrap();
     let o =
         svocast(&["render", s(&svo), "-o", s(&d.path().join("x.png")), "--width", "32", "--height", "24"]);

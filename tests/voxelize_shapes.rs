@@ -445,29 +445,25 @@ fn parents_average_children_end_to_end() {
         // Voxels on the diagonal average the two.
         assert!(colors.contains(&[128, 0, 128]), "{colors:?}");
         let tree = svocast::octree::Octree::from_mesh(&m, &opts(levels, method)).unwrap();
-        let leaf_start = tree.storage.len() - leaves.len();
-        for (n, v) in tree.storage[leaf_start..].iter().zip(&leaves) {
-            assert_eq!(n.color, v.color);
+        let leaf_start = tree.attrs.len() - leaves.len();
+        for (a, v) in tree.attrs[leaf_start..].iter().zip(&leaves) {
+            assert_eq!(a.color, v.color);
         }
-        // Walk breadth-first: each inner node's children are the next ones
-        // of the level below.
-        let mut next_child = 1usize;
+        // Each inner node's children are the ones its descriptor names.
         for i in 0..leaf_start {
-            let node = tree.storage[i];
-            let k = node.child_mask.count_ones() as usize;
-            let kids = &tree.storage[next_child..next_child + k];
-            next_child += k;
+            let node = tree.nodes[i];
+            let k = node.child_count();
+            let kids = &tree.attrs[node.first_child as usize..(node.first_child + k) as usize];
             let mut sum = [0u32; 3];
             for c in kids {
                 for j in 0..3 {
                     sum[j] += c.color[j] as u32;
                 }
             }
-            let avg = sum.map(|s| ((s + k as u32 / 2) / k as u32) as u8);
-            assert_eq!(node.color, avg, "node {i}");
+            let avg = sum.map(|s| ((s + k / 2) / k) as u8);
+            assert_eq!(tree.attrs[i].color, avg, "node {i}");
         }
-        assert_eq!(next_child, tree.storage.len());
-        let root = tree.storage[0].color;
+        let root = tree.attrs[0].color;
         assert!(root[0] > 60 && root[2] > 60 && root[1] == 0, "{root:?}");
     }
 }

@@ -13,9 +13,9 @@
 
 use crate::geom::RootCube;
 use crate::mesh::Mesh;
-use crate::octree::{parent_level, StorageNode};
-use crate::store::file;
-use crate::store::layout::{LayoutError, LevelSource};
+use crate::octree::{parent_level, Attributes, BuildNode, Descriptor};
+use crate::store::file::{self, WriteOptions};
+use crate::store::layout::{LayoutError, LevelSource, NodeData};
 use crate::store::SvoError;
 use crate::voxelize::{self, ChunkError, VoxelizeError};
 use std::fs::File;
@@ -29,15 +29,13 @@ pub struct Built {
     pub levels: u32,
     pub nodes_per_level: Vec<u64>,
     pub disk_bytes: u64,
+    /// Bytes the octree occupies when fully loaded: its pages.
+    pub runtime_bytes: u64,
 }
 
 impl Built {
     pub fn node_count(&self) -> u64 {
         self.nodes_per_level.iter().sum()
-    }
-    /// Bytes the octree occupies when fully loaded (storage + traversal data).
-    pub fn runtime_bytes(&self) -> u64 {
-        self.node_count() * crate::store::pages::page_bytes(1)
     }
 }
 
@@ -60,8 +58,9 @@ pub enum BuildError {
     Empty(String),
 }
 
-/// One spilled node: its path key and storage data.
-const RECORD: usize = 8 + std::mem::size_of::<StorageNode>();
+/// One spilled node: its path key, and its descriptor (children not placed)
+/// and attributes.
+const RECORD: usize = 8 + std::mem::size_of::<Descriptor>() + std::mem::size_of::<Attributes>();
 
 /// Temporary per-level files, removed however the build ends.
 struct Spill {
@@ -76,27 +75,28 @@ impl Drop for Spill {
     }
 }
 
-/// The levels above the chunk depth in memory, those below it in spill files.
+/// The levels above the chunk depth in memory (float normals, for the
+/// averages still to come), those below it in spill files (quantised).
 struct Levels {
-    top: Vec<Vec<(u64, StorageNode)>>,
+    top: Vec<Vec<(u64, BuildNode)>>,
     next_top: Vec<usize>,
     readers: Vec<Option<BufReader<File>>>,
 }
 
 impl LevelSource for Levels {
-    fn next(&mut self, depth: u32) -> Result<(StorageNode, Option<u64>), LayoutError> {
+    fn next(&mut self, depth: u32) -> Result<(NodeData, Option<u64>), LayoutError> {
         let d = depth as usize;
         if d < self.top.len() {
             let (key, node) = *self.top[d].get(self.next_top[d]).ok_or(LayoutError::Exhausted(depth))?;
             self.next_top[d] += 1;
-            return Ok((node, Some(key)));
+            return Ok((node.quantise(), Some(key)));
         }
         let r = self.readers.get_mut(d).and_then(Option::as_mut).ok_or(LayoutError::Exhausted(depth))?;
-        let (mut key, mut node) = ([0u8; 8], [0u8; RECORD - 8]);
-        r.read_exact(&mut key)
-            .and_then(|_| r.read_exact(&mut node))
-            .map_err(|source| LayoutError::Read { depth, source })?;
-        Ok((bytemuck::pod_read_unaligned(&node), Some(u64::from_le_bytes(key))))
+        let mut rec = [0u8; RECORD];
+        r.read_exact(&mut rec).map_err(|source| LayoutError::Read { depth, source })?;
+        let desc: Descriptor = bytemuck::pod_read_unaligned(&rec[8..16]);
+        let attrs: Attributes = bytemuck::pod_read_unaligned(&rec[16..]);
+        Ok(((desc, attrs), Some(u64::from_le_bytes(rec[..8].try_into().expect("8 bytes")))))
     }
 }
 
@@ -106,7 +106,7 @@ pub fn voxelize_to_file(
     mesh: &Mesh,
     opts: &voxelize::Options,
     path: &Path,
-    page_size: u32,
+    file_opts: WriteOptions,
 ) -> Result<Built, BuildError> {
     let levels = opts.levels;
     if levels == 0 || levels > voxelize::MAX_LEVELS {
@@ -132,19 +132,21 @@ pub fn voxelize_to_file(
         });
     }
     let mut counts = vec![0u64; l + 1];
-    let mut chunk_roots: Vec<(u64, StorageNode)> = Vec::new();
+    let mut chunk_roots: Vec<(u64, BuildNode)> = Vec::new();
     let mut bytes = Vec::new();
     voxelize::for_each_chunk(mesh, opts, |_, _, voxels| -> Result<(), BuildError> {
-        let mut level: Vec<(u64, StorageNode)> = voxels
+        let mut level: Vec<(u64, BuildNode)> = voxels
             .iter()
-            .map(|v| (v.key, StorageNode { color: v.color, child_mask: 0, normal: v.normal }))
+            .map(|v| (v.key, BuildNode { color: v.color, child_mask: 0, normal: v.normal }))
             .collect();
         for d in (c + 1..=l).rev() {
             counts[d] += level.len() as u64;
             bytes.clear();
             for (key, node) in &level {
+                let (desc, attrs) = node.quantise();
                 bytes.extend_from_slice(&key.to_le_bytes());
-                bytes.extend_from_slice(bytemuck::bytes_of(node));
+                bytes.extend_from_slice(bytemuck::bytes_of(&desc));
+                bytes.extend_from_slice(bytemuck::bytes_of(&attrs));
             }
             if let Some(w) = writers[d].as_mut() {
                 w.write_all(&bytes).map_err(spill_err(d))?;
@@ -185,29 +187,42 @@ pub fn voxelize_to_file(
     }
     let mut src = Levels { next_top: vec![0; top.len()], top, readers };
     let root = voxelize::root_cube(mesh);
-    let disk_bytes = file::write_levels(&mut src, root, levels, &counts, path, page_size)?;
+    let w = file::write_levels(&mut src, root, levels, &counts, path, file_opts)?;
     drop(spill);
-    Ok(Built { root, levels, nodes_per_level: counts, disk_bytes })
+    Ok(Built {
+        root,
+        levels,
+        nodes_per_level: counts,
+        disk_bytes: w.disk_bytes,
+        runtime_bytes: w.runtime_bytes(),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::mesh::Mesh;
+    use crate::store::file::Codec;
     use crate::voxelize::{Method, Options};
 
     #[test]
     fn the_incremental_file_equals_the_in_memory_one() {
         let mesh = Mesh::bundled();
         let dir = tempfile::tempdir().unwrap();
-        for (levels, method, ps) in
-            [(7u32, Method::Conservative, 256u32), (6, Method::Subdivide, 64), (2, Method::Conservative, 8)]
-        {
+        for (levels, method, ps, codec) in [
+            (7u32, Method::Conservative, 256u32, Codec::None),
+            (6, Method::Subdivide, 64, Codec::None),
+            (2, Method::Conservative, 16, Codec::None),
+            (7, Method::Conservative, 512, Codec::Lz4),
+            (5, Method::Subdivide, 9, Codec::None),
+        ] {
             let opts = Options { levels, method, progress: None };
             let (a, b) = (dir.path().join("a.svo"), dir.path().join("b.svo"));
-            let built = voxelize_to_file(&mesh, &opts, &a, ps).unwrap();
+            let fo = WriteOptions { page_size: ps, codec };
+            let built = voxelize_to_file(&mesh, &opts, &a, fo).unwrap();
             let tree = crate::octree::Octree::from_mesh(&mesh, &opts).unwrap();
-            file::write(&tree, &b, ps).unwrap();
+            let w = file::write_with(&tree, &b, fo).unwrap();
+            assert_eq!(built.runtime_bytes, w.runtime_bytes());
             assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{levels} levels");
             assert_eq!(built.nodes_per_level, tree.nodes_per_level);
             assert_eq!(built.disk_bytes, std::fs::metadata(&a).unwrap().len());

@@ -53,7 +53,7 @@ pub struct Record {
     pub frame_ms: Vec<f64>,
     pub disk_bytes: u64,
     pub runtime_bytes: u64,
-    pub nodes: usize,
+    pub nodes: u64,
     pub threads: usize,
     pub levels: u32,
     pub frames: usize,
@@ -100,7 +100,7 @@ pub fn measure(models: &[Model], resolutions: &[(u32, u32)], frames: usize, thre
                     median_ms: median,
                     frame_ms: ms,
                     disk_bytes: m.disk_bytes,
-                    runtime_bytes: m.tree.runtime_bytes(),
+                    runtime_bytes: m.loader.resident_bytes(),
                     nodes: m.tree.node_count(),
                     threads,
                     levels: m.tree.levels,
@@ -121,7 +121,7 @@ pub fn table(models: &[Model], records: &[Record], resolutions: &[(u32, u32)]) -
     let mb = |b: u64| format!("{:.2} MB", b as f64 / 1e6);
     let mut rows: Vec<(String, Vec<String>)> = vec![
         ("disk memory size".into(), models.iter().map(|m| mb(m.disk_bytes)).collect()),
-        ("run-time memory size".into(), models.iter().map(|m| mb(m.tree.runtime_bytes())).collect()),
+        ("run-time memory size".into(), models.iter().map(|m| mb(m.loader.resident_bytes())).collect()),
     ];
     for &(w, h) in resolutions {
         for &algo in Algo::ALL {

@@ -253,7 +253,12 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     let t_build = Instant::now();
     let (bar, progress) = progress_bar(a.json);
     let opts = voxelize::Options { levels: a.levels, method: a.method.into(), progress };
-    let built = svocast::bake::voxelize_to_file(&mesh, &opts, &a.output, a.page_size);
+    let built = svocast::bake::voxelize_to_file(
+        &mesh,
+        &opts,
+        &a.output,
+        file::WriteOptions { page_size: a.page_size, ..Default::default() },
+    );
     bar.finish_and_clear();
     let built = built?;
     let build_s = t_build.elapsed().as_secs_f64();
@@ -277,7 +282,7 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
             "triangles": mesh.triangles.len(), "load_s": load_s, "voxelize_s": build_s,
             "nodes": built.node_count(), "leaves": built.nodes_per_level.last(),
             "nodes_per_level": built.nodes_per_level, "disk_bytes": built.disk_bytes,
-            "runtime_bytes": built.runtime_bytes(), "peak_rss_bytes": peak,
+            "runtime_bytes": built.runtime_bytes, "peak_rss_bytes": peak,
         });
         println!("{j}");
     }
@@ -288,12 +293,16 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
     let tree = file::read(&a.file)?;
     let svo = file::SvoFile::open(&a.file)?;
     let (header, disk) = (&svo.header, svo.disk_bytes);
+    // What a full load through the page store holds: every page in a slot.
+    let runtime = header.runtime_bytes();
+    let per_node = |bytes: u64| bytes as f64 / tree.node_count().max(1) as f64;
     if a.json {
         let j = serde_json::json!({
             "file": a.file, "version": header.version, "levels": tree.levels,
             "root_min": tree.root.min.to_array(), "root_size": tree.root.size,
             "nodes": tree.node_count(), "nodes_per_level": tree.nodes_per_level,
-            "disk_bytes": disk, "runtime_bytes": tree.runtime_bytes(),
+            "disk_bytes": disk, "runtime_bytes": runtime,
+            "bytes_per_node": per_node(runtime), "disk_bytes_per_node": per_node(disk),
             "page_size": header.page_size, "pages": header.page_count, "subspaces": svo.links.len(),
         });
         println!("{j}");
@@ -313,8 +322,8 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             header.page_size,
             svo.links.len()
         );
-        println!("  disk        {:.2} MB", disk as f64 / 1e6);
-        println!("  run-time    {:.2} MB", tree.runtime_bytes() as f64 / 1e6);
+        println!("  disk        {:.2} MB ({:.2} bytes per node)", disk as f64 / 1e6, per_node(disk));
+        println!("  run-time    {:.2} MB ({:.2} bytes per node)", runtime as f64 / 1e6, per_node(runtime));
     }
     Ok(())
 }

@@ -10,6 +10,12 @@
 //! * A child's index has a bit set where the child lies *below* its parent's
 //!   centre plane: x = 4, y = 2, z = 1. Child 7 is the lower corner, child 0
 //!   the upper one.
+//! * A child's centre planes are its parent's ± 2^−(d+1) ([`child_planes`]):
+//!   nodes store no planes (thesis 3.1 notes they can be computed during the
+//!   traversal), every traversal derives them on its stack, and as dyadic
+//!   rationals they come out exactly the [`cell_planes`] of the child's cell.
+//! * Normals are stored as 16-bit octahedral codes ([`oct_encode`],
+//!   [`oct_decode`]; thesis 6.2.2, Cigolle et al. 2014).
 //!
 //! Like `util`, this module imports nothing else from the crate, so any stage
 //! may use it.
@@ -46,6 +52,83 @@ impl RootCube {
 pub fn cell_planes(depth: u32, c: [u32; 3]) -> [f32; 3] {
     let scale = (0.5f32).powi(depth as i32);
     c.map(|ck| -1.0 + (2 * ck + 1) as f32 * scale)
+}
+
+/// 2^−(depth+1), from its exponent bits (the same value as `0.5f32.powi(depth + 1)`
+/// without the call), for `depth` ≤ 125.
+#[inline(always)]
+pub fn half_edge(depth: u32) -> f32 {
+    f32::from_bits((126 - depth) << 23)
+}
+
+/// Centre planes of child `slot` of the node at `depth` whose planes are
+/// `planes`: the parent's minus 2^−(depth+1) on the axes whose child-index bit is
+/// set (the child lies below that plane), plus it on the others. Exact down to
+/// depth 23, so it equals [`cell_planes`] of the child's cell bit for bit.
+#[inline(always)]
+pub fn child_planes(planes: [f32; 3], depth: u32, slot: usize) -> [f32; 3] {
+    let q = half_edge(depth);
+    let mut p = planes;
+    for (axis, v) in p.iter_mut().enumerate() {
+        if slot & (4 >> axis) != 0 {
+            *v -= q;
+        } else {
+            *v += q;
+        }
+    }
+    p
+}
+
+/// A unit normal as a 16-bit octahedral code: the octahedron's unfolding
+/// (Cigolle et al. 2014) with each coordinate in signed 8-bit fixed point
+/// (−127…127 for −1…1, so the axes are exact). Of the four codes around the
+/// exact point, the one whose decoded normal is closest ("precise" encoding).
+/// A zero or non-finite vector, which has no direction, becomes +z, so every
+/// code decodes to a finite unit vector.
+pub fn oct_encode(n: Vec3) -> u16 {
+    let l1 = n.x.abs() + n.y.abs() + n.z.abs();
+    if !(l1.is_finite() && l1 > 0.0) {
+        return oct_encode(Vec3::Z);
+    }
+    let n = n / l1;
+    let (mut u, mut v) = (n.x, n.y);
+    if n.z < 0.0 {
+        (u, v) = ((1.0 - n.y.abs()) * sign(n.x), (1.0 - n.x.abs()) * sign(n.y));
+    }
+    let (fu, fv) = (u.clamp(-1.0, 1.0) * 127.0, v.clamp(-1.0, 1.0) * 127.0);
+    let byte = |q: f32| (q as i8) as u8 as u16;
+    let mut best = (f32::NEG_INFINITY, 0u16);
+    for qu in [fu.floor(), fu.ceil()] {
+        for qv in [fv.floor(), fv.ceil()] {
+            let code = (byte(qu) << 8) | byte(qv);
+            let d = oct_decode(code).dot(n);
+            if d > best.0 {
+                best = (d, code);
+            }
+        }
+    }
+    best.1
+}
+
+/// The unit normal of an octahedral code (see [`oct_encode`]; −128, which the
+/// encoder never writes, reads as −1).
+#[inline]
+pub fn oct_decode(code: u16) -> Vec3 {
+    let from = |q: u16| ((q as u8 as i8) as f32 * (1.0 / 127.0)).max(-1.0);
+    let (u, v) = (from(code >> 8), from(code & 0xff));
+    let z = 1.0 - u.abs() - v.abs();
+    let (x, y) = if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
+    Vec3::new(x, y, z).normalize()
+}
+
+/// ±1 with +1 for zero, as the octahedral fold needs.
+#[inline(always)]
+fn sign(x: f32) -> f32 {
+    if x < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
 }
 
 /// Inverse of [`cell_planes`]: planes are dyadic, so this is exact.
@@ -89,5 +172,73 @@ mod tests {
         assert_eq!(child_cell([3, 3, 3], 7), [6, 6, 6]);
         assert_eq!(child_cell([3, 3, 3], 0), [7, 7, 7]);
         assert_eq!(octant_below(0, 3, [7, 0, 4]), 2);
+    }
+
+    /// Derived planes are the cell's planes bit for bit at every depth a tree
+    /// can have: what lets nodes store no planes.
+    #[test]
+    fn child_planes_are_the_childs_cell_planes_exactly() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        for d in 0..21u32 {
+            assert_eq!(half_edge(d), 0.5f32.powi(d as i32 + 1));
+            for _ in 0..2000 {
+                let c = [next(), next(), next()].map(|v| if d == 0 { 0 } else { v % (1 << d) });
+                let p = cell_planes(d, c);
+                for slot in 0..8 {
+                    let got = child_planes(p, d, slot).map(f32::to_bits);
+                    assert_eq!(
+                        got,
+                        cell_planes(d + 1, child_cell(c, slot)).map(f32::to_bits),
+                        "{d} {c:?} {slot}"
+                    );
+                }
+            }
+        }
+        assert_eq!(child_planes([0.0; 3], 0, 7), [-0.5, -0.5, -0.5]);
+        assert_eq!(child_planes([0.0; 3], 0, 0), [0.5, 0.5, 0.5]);
+        assert_eq!(child_planes(child_planes([0.0; 3], 0, 4), 1, 1), [-0.25, 0.75, 0.25]);
+    }
+
+    #[test]
+    fn octahedral_codes_decode_to_unit_normals_close_to_the_input() {
+        let mut worst = 0.0f32;
+        let mut sum = 0.0f64;
+        let n = 200_000;
+        let mut seed = 3u64;
+        let mut f = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        for i in 0..n {
+            let v = match i % 50 {
+                0 => [Vec3::X, Vec3::Y, Vec3::Z, Vec3::NEG_X, Vec3::NEG_Y, Vec3::NEG_Z][(i / 50) % 6],
+                _ => Vec3::new(f(), f(), f()),
+            };
+            if v.length() < 1e-3 {
+                continue;
+            }
+            let v = v.normalize();
+            let d = oct_decode(oct_encode(v));
+            assert!((d.length() - 1.0).abs() < 1e-6);
+            let angle = d.dot(v).clamp(-1.0, 1.0).acos().to_degrees();
+            worst = worst.max(angle);
+            sum += angle as f64;
+        }
+        // The 8+8-bit code: Cigolle et al. give about 0.3° mean, under 1° max.
+        assert!(worst < 1.0, "worst {worst}°");
+        assert!(sum / (n as f64) < 0.4, "mean {}°", sum / n as f64);
+        // Axes are exact, and codes without a direction become +z.
+        for a in [Vec3::X, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z] {
+            assert!(oct_decode(oct_encode(a)).dot(a) > 0.99999, "{a}");
+        }
+        assert_eq!(oct_decode(oct_encode(Vec3::ZERO)), oct_decode(oct_encode(Vec3::Z)));
+        assert_eq!(oct_encode(Vec3::NAN), oct_encode(Vec3::Z));
+        for code in 0..=u16::MAX {
+            assert!(oct_decode(code).is_finite());
+        }
     }
 }

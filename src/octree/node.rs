@@ -1,67 +1,117 @@
-//! Node formats (thesis 3.1): the storage data written to disk and the run-time
-//! traversal data rebuilt from it.
+//! Node formats (thesis 3.1, with chapter 7's two cures for its memory: the same
+//! hierarchy on disk and in memory, and compressed attributes).
+//!
+//! A node is 12 bytes, in two arrays, the same in the file and at run time:
+//!
+//! * a [`Descriptor`] (8 bytes), what the traversals read: the index of the
+//!   node's first child and its child mask. Children are stored together, in
+//!   child-index order, so child `k` is `first_child + popcount(mask below k)`
+//!   (ESVO's child descriptor, Laine & Karras 2010). No centre planes: every
+//!   traversal derives them on its stack ([`crate::geom::child_planes`]). The
+//!   descriptor also holds the node's normal as a 16-bit octahedral code, so
+//!   that a leaf's shape test (issue 11: a slab along the node's own normal)
+//!   finds normal and shape in one 8-byte record; a leaf has no children, and
+//!   its `first_child` bytes are left for that shape data.
+//! * [`Attributes`] (4 bytes), what only shading reads: the RGB8 colour.
+//!
+//! The builder averages colours and float normals ([`BuildNode`]) and quantises
+//! once, at the end.
 
-use crate::geom::RootCube;
+use crate::geom::{oct_decode, oct_encode, RootCube};
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
 
-/// Child index meaning "no child here": empty space.
-pub const NIL: u32 = u32::MAX;
-/// Child index meaning "a child exists but its page is not resident": rays stop
-/// at the parent, the deepest level that is there (streaming, thesis 3.2.3).
-pub const NOT_RESIDENT: u32 = u32::MAX - 1;
-
-/// Per-node disk storage data (thesis 3.1 `DiskStorage`): colour, normal and child
-/// mask. The colour's fourth byte holds the child mask so a node packs into 16 bytes.
+/// What the traversals read of a node (8 bytes; the file stores it as is,
+/// little-endian).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct StorageNode {
-    pub color: [u8; 3],
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct Descriptor {
+    /// An inner node: the index of its first child; the others follow it. A
+    /// leaf: free (reserved for a leaf's shape data; written zero).
+    pub first_child: u32,
     /// Bit `k` set: child with thesis child index `k` exists.
     pub child_mask: u8,
-    pub normal: [f32; 3],
+    /// Reserved, written zero.
+    pub flags: u8,
+    /// The node's normal, octahedral ([`crate::geom::oct_encode`]).
+    pub normal: u16,
 }
 
-/// Per-node run-time traversal data (thesis 3.1 `RunTime`): the centre planes in
-/// voxel space ([−1, 1]³ for the root) and the eight child indices, plus the depth
-/// and child mask the loader derives alongside them (the mask tells a leaf from a
-/// node whose children are not resident without reading eight indices).
-#[repr(C, align(16))]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct TraversalNode {
-    pub planes: [f32; 3],
-    pub depth: u16,
-    pub child_mask: u8,
-    pub _pad: u8,
-    pub children: [u32; 8],
-}
-
-impl TraversalNode {
-    /// The root: centre at the voxel-space origin, no children yet.
-    pub fn root() -> Self {
-        Self { planes: [0.0; 3], depth: 0, child_mask: 0, _pad: 0, children: [NIL; 8] }
-    }
-
-    /// The traversal data of this node's child `slot`, children unset. Exact:
-    /// planes are dyadic rationals, representable in f32 down to depth 23.
-    #[inline]
-    pub fn child(&self, slot: usize) -> Self {
-        let quarter = (0.5f32).powi(self.depth as i32 + 1);
-        let mut planes = self.planes;
-        for (axis, p) in planes.iter_mut().enumerate() {
-            // Thesis child index bit set = the child lies below this plane.
-            if slot & (4 >> axis) != 0 {
-                *p -= quarter;
-            } else {
-                *p += quarter;
-            }
-        }
-        Self { planes, depth: self.depth + 1, child_mask: 0, _pad: 0, children: [NIL; 8] }
-    }
-
+impl Descriptor {
     /// A node without children in the tree (resident or not).
     #[inline(always)]
     pub fn is_leaf(&self) -> bool {
         self.child_mask == 0
+    }
+
+    /// Whether child `slot` exists.
+    #[inline(always)]
+    pub fn has_child(&self, slot: usize) -> bool {
+        self.child_mask & (1 << slot) != 0
+    }
+
+    /// Index of child `slot` (which must exist): the first child plus the
+    /// children stored before it.
+    #[inline(always)]
+    pub fn child(&self, slot: usize) -> u32 {
+        self.first_child + RANK[self.child_mask as usize & ((1 << slot) - 1)] as u32
+    }
+
+    /// Number of children.
+    #[inline(always)]
+    pub fn child_count(&self) -> u32 {
+        self.child_mask.count_ones()
+    }
+
+    pub fn normal_vec(&self) -> Vec3 {
+        oct_decode(self.normal)
+    }
+}
+
+/// Set bits of each byte: the baseline x86-64 target has no `popcnt`
+/// instruction, and one load from a 256-byte table is cheaper than the bit
+/// arithmetic `count_ones` becomes there.
+static RANK: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = (i as u32).count_ones() as u8;
+        i += 1;
+    }
+    t
+};
+
+/// What shading reads of a node (4 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct Attributes {
+    pub color: [u8; 3],
+    /// Reserved, written zero.
+    pub spare: u8,
+}
+
+/// Bytes one node takes, in the file and at run time.
+pub const NODE_BYTES: u64 = (std::mem::size_of::<Descriptor>() + std::mem::size_of::<Attributes>()) as u64;
+
+/// A node while the hierarchy is built: colour, float normal and child mask, so
+/// that inner nodes average their children's normals before anything is
+/// quantised.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BuildNode {
+    pub color: [u8; 3],
+    pub child_mask: u8,
+    pub normal: [f32; 3],
+}
+
+impl BuildNode {
+    /// The stored node, children not yet placed (`first_child` zero).
+    pub fn quantise(&self) -> (Descriptor, Attributes) {
+        let normal = oct_encode(Vec3::from(self.normal));
+        (
+            Descriptor { first_child: 0, child_mask: self.child_mask, flags: 0, normal },
+            Attributes { color: self.color, spare: 0 },
+        )
     }
 }
 
@@ -69,8 +119,13 @@ impl TraversalNode {
 /// the shader see them: the flat in-memory [`super::Octree`] and the page store
 /// both implement it, so traversals are written once.
 pub trait NodeStore: Sync {
-    fn traversal(&self, index: u32) -> &TraversalNode;
-    fn storage(&self, index: u32) -> &StorageNode;
+    fn node(&self, index: u32) -> Descriptor;
+    /// Whether the children of a node whose first child is `first_child` are
+    /// in memory. Siblings are stored together and never straddle a page, so
+    /// this is one page-table look-up; a traversal stops at a node whose
+    /// children are not there (the deepest level that is, thesis 3.2.3).
+    fn children_resident(&self, first_child: u32) -> bool;
+    fn attributes(&self, index: u32) -> Attributes;
     fn root_cube(&self) -> RootCube;
     fn levels(&self) -> u32;
     fn is_empty(&self) -> bool;
@@ -82,19 +137,25 @@ mod tests {
 
     #[test]
     fn node_sizes_are_as_documented() {
-        assert_eq!(std::mem::size_of::<StorageNode>(), 16);
-        assert_eq!(std::mem::size_of::<TraversalNode>(), 48);
+        assert_eq!(std::mem::size_of::<Descriptor>(), 8);
+        assert_eq!(std::mem::size_of::<Attributes>(), 4);
+        assert_eq!(NODE_BYTES, 12);
+        assert_eq!(std::mem::size_of::<BuildNode>(), 16);
     }
 
     #[test]
-    fn child_planes_follow_sign_convention() {
-        let r = TraversalNode::root();
-        // Child 7: below every plane.
-        assert_eq!(r.child(7).planes, [-0.5, -0.5, -0.5]);
-        assert_eq!(r.child(0).planes, [0.5, 0.5, 0.5]);
-        assert_eq!(r.child(4).planes, [-0.5, 0.5, 0.5]);
-        let g = r.child(4).child(1);
-        assert_eq!(g.planes, [-0.25, 0.75, 0.25]);
-        assert_eq!(g.depth, 2);
+    fn children_are_found_by_rank_in_the_mask() {
+        for mask in 0..=255u8 {
+            let d = Descriptor { first_child: 100, child_mask: mask, flags: 0, normal: 0 };
+            let mut next = 100;
+            for slot in 0..8 {
+                if d.has_child(slot) {
+                    assert_eq!(d.child(slot), next);
+                    next += 1;
+                }
+            }
+            assert_eq!(next - 100, d.child_count());
+            assert_eq!(d.is_leaf(), mask == 0);
+        }
     }
 }

@@ -83,15 +83,15 @@ pub fn shade<S: NodeStore + ?Sized>(
             }
             *px = match shading.view {
                 View::Shaded => {
-                    let s = store.storage(node);
-                    let n = Vec3::from(s.normal);
+                    let n = store.node(node).normal_vec();
+                    let color = store.attributes(node).color;
                     let l = -camera.ray_dir(x as u32, y as u32);
                     // Two-sided: averaged voxel normals of thin parts may face away.
                     let k = shading.ambient + (1.0 - shading.ambient) * n.dot(l).abs();
-                    pack(s.color.map(|c| (c as f32 * k).round().min(255.0) as u8))
+                    pack(color.map(|c| (c as f32 * k).round().min(255.0) as u8))
                 }
                 View::Normals => {
-                    let n = Vec3::from(store.storage(node).normal);
+                    let n = store.node(node).normal_vec();
                     pack(
                         (n * 0.5 + Vec3::splat(0.5))
                             .to_array()

@@ -23,7 +23,10 @@ pub enum SvoError {
     /// Not an `.svo` file at all.
     #[error("{}: not an svocast octree ({reason})", path.display())]
     Foreign { path: PathBuf, reason: String },
-    #[error("{}: unsupported file version {version} (this build reads version {supported})", path.display())]
+    #[error(
+        "{}: unsupported file version {version} (this build reads version {supported}); voxelize the mesh again to make one it reads",
+        path.display()
+    )]
     Version { path: PathBuf, version: u32, supported: u32 },
     /// The file ends before a part it declares.
     #[error("{}: file truncated: {what} needs bytes {}..{}, the file has {len}", path.display(), needed.start, needed.end)]

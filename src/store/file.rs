@@ -1,60 +1,112 @@
-//! The `.svo` file: the octree's storage data, in fixed-size pages, with
-//! checksums so that damage is found and located.
+//! The `.svo` file: the octree's nodes in fixed-size pages, in the form the
+//! renderer uses them (thesis 3.2, with chapter 7's "same hierarchy on disk and
+//! in memory"), with checksums so that damage is found and located.
 //!
 //! Layout (all integers little-endian):
 //!
 //! ```text
 //! 0   magic "SVOCAST\0"            8   version u32        12  header_bytes u32
-//! 16  levels u32                   20  page_size u32 (nodes per page)
+//! 16  levels u32                   20  page_size u32 (slots per page)
 //! 24  root_min [f32; 3]            36  root_size f32
-//! 40  node_count u64               48  page_count u64
-//! 56  section_count u32            60  header_crc u32 (CRC-32 of the header and
-//!                                      section table, this field taken as zero)
-//! 64  section table: section_count × { kind u32, layout u32, offset u64, length u64,
-//!                                      crc u32, reserved u32 }
+//! 40  node_count u64 (nodes)       48  slot_count u64 (node indices, padding included)
+//! 56  page_count u64               64  section_count u32
+//! 68  header_crc u32 (CRC-32 of the header and section table, this field taken as zero)
+//! 72  section table: section_count × { kind u32, layout u32, offset u64, length u64,
+//!                                      crc u32, codec u32 }
 //! ```
 //!
-//! Sections, in file order: the node array (16-byte [`StorageNode`]s in pages
-//! of `page_size` nodes, laid out as thesis 3.2.2 describes; each page has its
-//! own CRC-32 so a streaming reader checks just what it reads), the
-//! SubspaceLink array (depth-first), the page CRC table and the node count per
-//! level, each of the last three with its own CRC-32. Nodes come first so that
-//! a writer can stream pages as the layout produces them and write the header
-//! last. Only storage data is stored: traversal data is rebuilt on load (thesis
-//! 3.1, 3.2.3). The node section's `layout` says how nodes are ordered (1: the
-//! SubspaceLink layout). Readers find sections through the table and skip kinds
-//! they do not know, so later versions can add sections without breaking the
-//! frame. Files are written under a temporary name and renamed into place.
+//! Sections, in file order: the node pages, the page index (compressed files
+//! only), the SubspaceLink array (depth-first), the page CRC table and the node
+//! count per level, each of the last three with its own CRC-32. A page holds
+//! `page_size` slots (the last page fewer): their 8-byte [`Descriptor`]s, then
+//! their 4-byte [`Attributes`], exactly as a page slot holds them at run time, so
+//! a loader reads a page into place, checks its CRC-32 and its descriptors, and
+//! builds nothing. Nodes are in the SubspaceLink layout (thesis 3.2.2, with
+//! sibling groups kept within a page, [`super::layout`]); a node's children
+//! are consecutive, so the descriptor names only the first. With the codec
+//! `lz4` each page is compressed on its own (the CRC covers the stored bytes)
+//! and the page index gives each page's offset and length in the node
+//! section. Readers find sections through the table and skip kinds they do not
+//! know. Files are written under a temporary name and renamed into place.
+//!
+//! Version 3 (this one) replaced version 2's 16-byte storage nodes, from which
+//! the loader rebuilt 48 bytes of traversal data per node, with these pages;
+//! older files are refused with a message to voxelize the mesh again.
 
-use super::layout::{LayoutError, LevelSource};
-use super::load::LinkError;
-use super::{SubspaceLink, SvoError};
+use super::layout::{layout_stream, LayoutError, LevelSource, Slot, MIN_PAGE_SIZE};
+use super::link::{check_links, LinkError, SubspaceLink, NONE};
+use super::SvoError;
 use crate::geom::RootCube;
-use crate::octree::{Octree, StorageNode};
+use crate::octree::{Attributes, Descriptor, Octree, NODE_BYTES};
 use crate::util::atomic::AtomicFile;
 use glam::Vec3;
+use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"SVOCAST\0";
-/// Version 2 added the SubspaceLink section and layout to version 1's frame.
-pub const VERSION: u32 = 2;
-pub const HEADER_BYTES: usize = 64;
+/// Version 3: compact pages used as they are read (2 had storage nodes and
+/// SubspaceLinks, 1 storage nodes breadth-first).
+pub const VERSION: u32 = 3;
+pub const HEADER_BYTES: usize = 72;
 pub const SECTION_BYTES: usize = 32;
-/// Nodes per page unless told otherwise (64 KiB pages).
+/// Nodes per page unless told otherwise (48 KiB pages).
 pub const DEFAULT_PAGE_SIZE: u32 = 4096;
 
 pub const SECTION_LEVELS: u32 = 1;
 pub const SECTION_PAGE_CRCS: u32 = 2;
 pub const SECTION_NODES: u32 = 3;
 pub const SECTION_LINKS: u32 = 4;
+pub const SECTION_PAGE_INDEX: u32 = 5;
 
-/// Node order in the node section (0 was version 1's breadth-first order).
-/// Thesis 3.2.2: breadth-first within a queue, depth-first across queues.
-pub const LAYOUT_SUBSPACE_LINKS: u32 = 1;
+/// Node order in the node section: the SubspaceLink layout with sibling groups
+/// kept within a page (1 was version 2's, 0 version 1's breadth-first order).
+pub const LAYOUT_COMPACT_PAGES: u32 = 2;
 
-const NODE_BYTES: usize = std::mem::size_of::<StorageNode>();
+/// How node pages are stored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Codec {
+    /// As they are used.
+    #[default]
+    None,
+    /// Each page LZ4-compressed (lz4_flex's block format).
+    Lz4,
+}
+
+impl Codec {
+    fn code(self) -> u32 {
+        match self {
+            Codec::None => 0,
+            Codec::Lz4 => 1,
+        }
+    }
+    fn from_code(c: u32) -> Option<Codec> {
+        match c {
+            0 => Some(Codec::None),
+            1 => Some(Codec::Lz4),
+            _ => None,
+        }
+    }
+}
+
+/// How [`write_with`] stores the nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WriteOptions {
+    /// Slots per page (at least [`MIN_PAGE_SIZE`]; the page store needs a power of two).
+    pub page_size: u32,
+    pub codec: Codec,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions { page_size: DEFAULT_PAGE_SIZE, codec: Codec::None }
+    }
+}
+
+const DESC_BYTES: u64 = std::mem::size_of::<Descriptor>() as u64;
+/// A page index entry: offset in the node section (u64), stored length (u32), zero (u32).
+const INDEX_ENTRY_BYTES: usize = 16;
 
 fn io_err(path: &Path, action: impl Into<String>) -> impl FnOnce(std::io::Error) -> SvoError {
     let (path, action) = (path.to_path_buf(), action.into());
@@ -73,6 +125,14 @@ pub struct Section {
     pub offset: u64,
     pub length: u64,
     pub crc: u32,
+    /// 0: stored as used; 1: LZ4 pages (the node section only).
+    pub codec: u32,
+}
+
+impl Section {
+    fn range(&self) -> Range<u64> {
+        self.offset..self.offset + self.length
+    }
 }
 
 /// The decoded header.
@@ -82,7 +142,10 @@ pub struct Header {
     pub levels: u32,
     pub page_size: u32,
     pub root: RootCube,
+    /// Nodes in the tree.
     pub node_count: u64,
+    /// Node indices: the nodes and the padding slots at the end of some pages.
+    pub slot_count: u64,
     pub page_count: u64,
     pub sections: Vec<Section>,
 }
@@ -94,6 +157,21 @@ impl Header {
     /// Bytes of the header and section table.
     pub fn bytes(&self) -> u64 {
         (HEADER_BYTES + self.sections.len() * SECTION_BYTES) as u64
+    }
+    /// Slots of `page` (the last page may hold fewer).
+    pub fn page_slots(&self, page: u64) -> Range<u64> {
+        let ps = self.page_size as u64;
+        page * ps..((page + 1) * ps).min(self.slot_count)
+    }
+    /// Bytes a full load through the page store holds: every page in a slot
+    /// (the last one too, however few slots it uses).
+    pub fn runtime_bytes(&self) -> u64 {
+        self.page_count * super::pages::page_bytes(self.page_size)
+    }
+    /// Bytes a page takes in memory, as in an uncompressed file.
+    pub fn page_bytes(&self, page: u64) -> u64 {
+        let r = self.page_slots(page);
+        (r.end - r.start) * NODE_BYTES
     }
 }
 
@@ -109,6 +187,7 @@ fn encode_header(h: &Header) -> Vec<u8> {
     }
     b.extend_from_slice(&h.root.size.to_le_bytes());
     b.extend_from_slice(&h.node_count.to_le_bytes());
+    b.extend_from_slice(&h.slot_count.to_le_bytes());
     b.extend_from_slice(&h.page_count.to_le_bytes());
     b.extend_from_slice(&(h.sections.len() as u32).to_le_bytes());
     b.extend_from_slice(&0u32.to_le_bytes());
@@ -118,10 +197,10 @@ fn encode_header(h: &Header) -> Vec<u8> {
         b.extend_from_slice(&s.offset.to_le_bytes());
         b.extend_from_slice(&s.length.to_le_bytes());
         b.extend_from_slice(&s.crc.to_le_bytes());
-        b.extend_from_slice(&0u32.to_le_bytes());
+        b.extend_from_slice(&s.codec.to_le_bytes());
     }
     let crc = crc32fast::hash(&b);
-    b[60..64].copy_from_slice(&crc.to_le_bytes());
+    b[68..72].copy_from_slice(&crc.to_le_bytes());
     b
 }
 
@@ -138,23 +217,33 @@ fn f32_at(b: &[u8], o: usize) -> f32 {
 
 /// Reads and checks the header of an open `.svo` file of `file_len` bytes.
 pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Result<Header, SvoError> {
-    let mut fixed = [0u8; HEADER_BYTES];
     r.seek(SeekFrom::Start(0)).map_err(io_err(path, "read the header"))?;
+    // Magic and version first: an older file's header has another shape.
+    let mut start = [0u8; 12];
+    if file_len < start.len() as u64 {
+        return Err(SvoError::Foreign {
+            path: path.to_path_buf(),
+            reason: format!("{file_len} bytes is shorter than the header"),
+        });
+    }
+    r.read_exact(&mut start).map_err(io_err(path, "read the header"))?;
+    if &start[0..8] != MAGIC {
+        return Err(SvoError::Foreign { path: path.to_path_buf(), reason: "bad magic number".into() });
+    }
+    let version = u32_at(&start, 8);
+    if version != VERSION {
+        return Err(SvoError::Version { path: path.to_path_buf(), version, supported: VERSION });
+    }
     if file_len < HEADER_BYTES as u64 {
         return Err(SvoError::Foreign {
             path: path.to_path_buf(),
             reason: format!("{file_len} bytes is shorter than the header"),
         });
     }
-    r.read_exact(&mut fixed).map_err(io_err(path, "read the header"))?;
-    if &fixed[0..8] != MAGIC {
-        return Err(SvoError::Foreign { path: path.to_path_buf(), reason: "bad magic number".into() });
-    }
-    let version = u32_at(&fixed, 8);
-    if version != VERSION {
-        return Err(SvoError::Version { path: path.to_path_buf(), version, supported: VERSION });
-    }
-    let count = u32_at(&fixed, 56) as usize;
+    let mut fixed = [0u8; HEADER_BYTES];
+    fixed[..12].copy_from_slice(&start);
+    r.read_exact(&mut fixed[12..]).map_err(io_err(path, "read the header"))?;
+    let count = u32_at(&fixed, 64) as usize;
     let header_bytes = u32_at(&fixed, 12) as usize;
     let header_range = Some(0..HEADER_BYTES as u64);
     if count > 64 || header_bytes != HEADER_BYTES + count * SECTION_BYTES {
@@ -171,8 +260,8 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     let mut all = fixed.to_vec();
     all.resize(header_bytes, 0);
     r.read_exact(&mut all[HEADER_BYTES..]).map_err(io_err(path, "read the header"))?;
-    let stored_crc = u32_at(&all, 60);
-    all[60..64].fill(0);
+    let stored_crc = u32_at(&all, 68);
+    all[68..72].fill(0);
     let header_range = Some(0..header_bytes as u64);
     if crc32fast::hash(&all) != stored_crc {
         return Err(damaged(path, "the header fails its checksum", None, header_range));
@@ -186,6 +275,7 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
                 offset: u64_at(&all, o + 8),
                 length: u64_at(&all, o + 16),
                 crc: u32_at(&all, o + 24),
+                codec: u32_at(&all, o + 28),
             }
         })
         .collect();
@@ -198,7 +288,8 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
             size: f32_at(&all, 36),
         },
         node_count: u64_at(&all, 40),
-        page_count: u64_at(&all, 48),
+        slot_count: u64_at(&all, 48),
+        page_count: u64_at(&all, 56),
         sections,
     };
     if h.levels == 0 || h.levels > crate::util::morton::MAX_LEVELS {
@@ -207,10 +298,16 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     if !(h.root.size > 0.0 && h.root.size.is_finite() && h.root.min.is_finite()) {
         return Err(damaged(path, "the header's root cube is not finite and positive", None, header_range));
     }
-    if h.page_size == 0 || h.page_count != h.node_count.div_ceil(h.page_size as u64) {
+    // Padding fills at most seven slots at the end of a page (a sibling group
+    // that did not fit), and node indices are u32.
+    let padding_ok = h.slot_count >= h.node_count
+        && h.slot_count - h.node_count <= 7 * h.page_count
+        && h.slot_count <= u32::MAX as u64;
+    if h.page_size < MIN_PAGE_SIZE || h.page_count != h.slot_count.div_ceil(h.page_size as u64) || !padding_ok
+    {
         return Err(damaged(
             path,
-            "the header's page size and page count disagree with its node count",
+            "the header's page size, page count, slot count and node count disagree",
             None,
             header_range,
         ));
@@ -235,103 +332,241 @@ fn section_name(kind: u32) -> String {
         SECTION_PAGE_CRCS => "page checksums".into(),
         SECTION_NODES => "node pages".into(),
         SECTION_LINKS => "subspace links".into(),
+        SECTION_PAGE_INDEX => "page index".into(),
         k => format!("section of kind {k}"),
     }
 }
 
+/// What [`write_levels`] wrote.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Written {
+    pub disk_bytes: u64,
+    pub slot_count: u64,
+    pub page_count: u64,
+    pub page_size: u32,
+}
+
+impl Written {
+    /// Bytes a full load holds: every page in a slot.
+    pub fn runtime_bytes(&self) -> u64 {
+        self.page_count * super::pages::page_bytes(self.page_size)
+    }
+}
+
 /// Writes `tree` to `path` atomically: nodes in the SubspaceLink layout (thesis
-/// 3.2.2) in pages of `page_size` nodes. Returns the file size.
+/// 3.2.2) in pages of `page_size` slots, stored as used. Returns the file size.
 pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, SvoError> {
+    write_with(tree, path, WriteOptions { page_size, codec: Codec::None }).map(|w| w.disk_bytes)
+}
+
+/// [`write`] with a choice of page codec.
+pub fn write_with(tree: &Octree, path: &Path, opts: WriteOptions) -> Result<Written, SvoError> {
     let mut src = super::layout::tree_levels(tree);
-    write_levels(&mut src, tree.root, tree.levels, &tree.nodes_per_level, path, page_size)
+    write_levels(&mut src, tree.root, tree.levels, &tree.nodes_per_level, path, opts)
+}
+
+/// A page being filled.
+struct OpenPage {
+    nodes: Vec<Descriptor>,
+    attrs: Vec<Attributes>,
+    /// Inner nodes whose first child has not come yet.
+    waiting: u32,
+}
+
+/// The node array as the layout emits it, assembled into pages: a node's
+/// `first_child` is set when that child arrives, and a page is handed on once
+/// it is complete and none of its nodes waits for its children any more. A
+/// node's children are written from its own queue or the queues its overflow
+/// makes, which the layout processes right after it, so only the pages of the
+/// queues on the layout's stack are open at once, not the hierarchy.
+struct PageAssembler {
+    page_size: u32,
+    next: u32,
+    nodes: u64,
+    open: BTreeMap<u32, OpenPage>,
+}
+
+impl PageAssembler {
+    fn new(page_size: u32) -> Self {
+        PageAssembler { page_size, next: 0, nodes: 0, open: BTreeMap::new() }
+    }
+
+    fn push<E>(
+        &mut self,
+        slot: Slot,
+        done: &mut impl FnMut(u32, OpenPage) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let ps = self.page_size;
+        let i = self.next;
+        self.next += 1;
+        let (desc, attrs) = match slot {
+            Slot::Node { parent, first, node: (desc, attrs) } => {
+                self.nodes += 1;
+                if first && parent != NONE {
+                    let page =
+                        self.open.get_mut(&(parent / ps)).expect("a parent's page waits for its first child");
+                    page.nodes[(parent % ps) as usize].first_child = i;
+                    page.waiting -= 1;
+                    self.close_if_done(parent / ps, done)?;
+                }
+                (desc, attrs)
+            }
+            Slot::Padding => (Descriptor::default(), Attributes::default()),
+        };
+        let page = self.open.entry(i / ps).or_insert_with(|| OpenPage {
+            nodes: Vec::with_capacity(ps as usize),
+            attrs: Vec::with_capacity(ps as usize),
+            waiting: 0,
+        });
+        page.nodes.push(Descriptor { first_child: 0, ..desc });
+        page.attrs.push(attrs);
+        page.waiting += !desc.is_leaf() as u32;
+        self.close_if_done(i / ps, done)
+    }
+
+    fn close_if_done<E>(
+        &mut self,
+        p: u32,
+        done: &mut impl FnMut(u32, OpenPage) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let full = |pg: &OpenPage| pg.nodes.len() == self.page_size as usize;
+        if self.open.get(&p).is_some_and(|pg| pg.waiting == 0 && full(pg)) {
+            let pg = self.open.remove(&p).expect("present");
+            done(p, pg)?;
+        }
+        Ok(())
+    }
+
+    /// Hands on the last pages; returns the slot count.
+    fn finish<E>(mut self, done: &mut impl FnMut(u32, OpenPage) -> Result<(), E>) -> Result<u64, E> {
+        while let Some((p, pg)) = self.open.pop_first() {
+            debug_assert_eq!(pg.waiting, 0, "page {p}: every child was laid out");
+            done(p, pg)?;
+        }
+        Ok(self.next as u64)
+    }
 }
 
 /// Writes a hierarchy given as per-level streams (see [`LevelSource`]) to `path`
-/// atomically, laying it out as it goes: node pages stream straight to the file
-/// behind a placeholder header, the SubspaceLinks, page checksums and level
-/// counts follow them, and the header is written last. Returns the file size.
+/// atomically, laying it out as it goes: each page is written behind a
+/// placeholder header as soon as it is complete and its nodes know their
+/// children (so out of order, at its place; compressed pages in the order they
+/// complete, found through the page index), then the SubspaceLinks, page
+/// checksums and level counts, and the header last.
 pub fn write_levels<S: LevelSource>(
     src: &mut S,
     root: RootCube,
     levels: u32,
     nodes_per_level: &[u64],
     path: &Path,
-    page_size: u32,
-) -> Result<u64, SvoError> {
+    opts: WriteOptions,
+) -> Result<Written, SvoError> {
     let io = |source| SvoError::Io { path: path.to_path_buf(), action: "write".into(), source };
     let layout_err = |source| SvoError::Layout { path: path.to_path_buf(), source };
-    if page_size == 0 {
-        return Err(layout_err(LayoutError::EmptyPages));
+    let ps = opts.page_size;
+    if ps < MIN_PAGE_SIZE {
+        return Err(layout_err(LayoutError::SmallPages(ps)));
     }
     let n: u64 = nodes_per_level.iter().sum();
-    let pages = n.div_ceil(page_size as u64);
+    let mut kinds = vec![SECTION_NODES];
+    if opts.codec != Codec::None {
+        kinds.push(SECTION_PAGE_INDEX);
+    }
+    kinds.extend([SECTION_LINKS, SECTION_PAGE_CRCS, SECTION_LEVELS]);
     let mut header = Header {
         version: VERSION,
         levels,
-        page_size,
+        page_size: ps,
         root,
         node_count: n,
-        page_count: pages,
-        sections: [SECTION_NODES, SECTION_LINKS, SECTION_PAGE_CRCS, SECTION_LEVELS]
-            .map(|kind| Section { kind, layout: 0, offset: 0, length: 0, crc: 0 })
-            .to_vec(),
+        slot_count: 0,
+        page_count: 0,
+        sections: kinds
+            .into_iter()
+            .map(|kind| Section { kind, layout: 0, offset: 0, length: 0, crc: 0, codec: 0 })
+            .collect(),
     };
-    header.sections[0].layout = LAYOUT_SUBSPACE_LINKS;
+    header.sections[0].layout = LAYOUT_COMPACT_PAGES;
+    header.sections[0].codec = opts.codec.code();
+    let nodes_at = header.bytes();
     let mut f = AtomicFile::create(path).map_err(io)?;
-    f.write_all(&vec![0u8; header.bytes() as usize]).map_err(io)?;
-    // Nodes stream through one page-sized buffer, in the layout's order.
-    let mut page_buf: Vec<StorageNode> = Vec::with_capacity(page_size as usize);
-    let mut page_crcs: Vec<u8> = Vec::with_capacity(pages as usize * 4);
-    let mut written = 0u64;
-    let mut flush = |page: &mut Vec<StorageNode>, f: &mut AtomicFile| -> std::io::Result<()> {
-        let bytes: &[u8] = bytemuck::cast_slice(page);
-        page_crcs.extend_from_slice(&crc32fast::hash(bytes).to_le_bytes());
-        f.write_all(bytes)?;
-        page.clear();
-        Ok(())
-    };
-    let links = if n == 0 {
-        Vec::new()
-    } else {
-        super::layout::layout_stream(src, page_size, |_, node| {
-            page_buf.push(node);
-            written += 1;
-            if page_buf.len() == page_size as usize {
-                flush(&mut page_buf, &mut f).map_err(WriteFailure::Io)?;
+    f.write_all(&vec![0u8; nodes_at as usize]).map_err(io)?;
+    let mut page_crcs: Vec<u32> = Vec::new();
+    let mut index: Vec<(u64, u32)> = Vec::new();
+    let mut appended = 0u64;
+    let mut bytes = Vec::with_capacity(ps as usize * NODE_BYTES as usize);
+    let mut write_page = |p: u32, page: OpenPage| -> std::io::Result<()> {
+        bytes.clear();
+        bytes.extend_from_slice(bytemuck::cast_slice(&page.nodes));
+        bytes.extend_from_slice(bytemuck::cast_slice(&page.attrs));
+        let p = p as usize;
+        if page_crcs.len() <= p {
+            page_crcs.resize(p + 1, 0);
+            index.resize(p + 1, (0, 0));
+        }
+        let at = match opts.codec {
+            Codec::None => {
+                page_crcs[p] = crc32fast::hash(&bytes);
+                p as u64 * ps as u64 * NODE_BYTES
             }
-            Ok(())
-        })
-        .map_err(|e| match e {
-            WriteFailure::Io(e) => io(e),
-            WriteFailure::Layout(e) => layout_err(e),
-        })?
+            Codec::Lz4 => {
+                bytes = lz4_flex::block::compress(&bytes);
+                page_crcs[p] = crc32fast::hash(&bytes);
+                index[p] = (appended, bytes.len() as u32);
+                appended += bytes.len() as u64;
+                appended - bytes.len() as u64
+            }
+        };
+        f.seek_to(nodes_at + at)?;
+        f.write_all(&bytes)
     };
-    if !page_buf.is_empty() {
-        flush(&mut page_buf, &mut f).map_err(io)?;
-    }
-    if written != n {
-        return Err(layout_err(LayoutError::Count { found: written, declared: n }));
-    }
+    let mut asm = PageAssembler::new(ps);
+    let (links, slots) = if n == 0 {
+        (Vec::new(), 0)
+    } else {
+        let links = layout_stream(src, ps, |slot| asm.push(slot, &mut write_page).map_err(WriteFailure::Io))
+            .map_err(|e| match e {
+                WriteFailure::Io(e) => io(e),
+                WriteFailure::Layout(e) => layout_err(e),
+            })?;
+        let written = asm.nodes;
+        if written != n {
+            return Err(layout_err(LayoutError::Count { found: written, declared: n }));
+        }
+        (links, asm.finish(&mut write_page).map_err(io)?)
+    };
+    header.slot_count = slots;
+    header.page_count = slots.div_ceil(ps as u64);
+    let node_bytes = match opts.codec {
+        Codec::None => slots * NODE_BYTES,
+        Codec::Lz4 => appended,
+    };
     let link_bytes: &[u8] = bytemuck::cast_slice(&links);
+    let crc_bytes: Vec<u8> = page_crcs.iter().flat_map(|c| c.to_le_bytes()).collect();
+    let index_bytes: Vec<u8> =
+        index.iter().flat_map(|&(o, l)| [o.to_le_bytes(), (l as u64).to_le_bytes()]).flatten().collect();
     let levels_bytes: Vec<u8> = nodes_per_level.iter().flat_map(|c| c.to_le_bytes()).collect();
-    let mut offset = header.bytes();
-    for (s, bytes) in header.sections.iter_mut().zip([
-        None,
-        Some(link_bytes),
-        Some(&page_crcs[..]),
-        Some(&levels_bytes[..]),
-    ]) {
+    let mut offset = nodes_at;
+    let mut tail = Vec::new();
+    for s in header.sections.iter_mut() {
+        let body: Option<&[u8]> = match s.kind {
+            SECTION_PAGE_INDEX => Some(&index_bytes),
+            SECTION_LINKS => Some(link_bytes),
+            SECTION_PAGE_CRCS => Some(&crc_bytes),
+            SECTION_LEVELS => Some(&levels_bytes),
+            _ => None,
+        };
         s.offset = offset;
-        s.length = bytes.map_or(n * NODE_BYTES as u64, |b| b.len() as u64);
-        s.crc = bytes.map_or(0, crc32fast::hash);
+        s.length = body.map_or(node_bytes, |b| b.len() as u64);
+        s.crc = body.map_or(0, crc32fast::hash);
         offset += s.length;
+        tail.extend_from_slice(body.unwrap_or(&[]));
     }
-    f.write_all(link_bytes).map_err(io)?;
-    f.write_all(&page_crcs).map_err(io)?;
-    f.write_all(&levels_bytes).map_err(io)?;
+    f.seek_to(nodes_at + node_bytes).map_err(io)?;
+    f.write_all(&tail).map_err(io)?;
     f.rewrite_start(&encode_header(&header)).map_err(io)?;
     f.commit().map_err(io)?;
-    Ok(offset)
+    Ok(Written { disk_bytes: offset, slot_count: slots, page_count: header.page_count, page_size: ps })
 }
 
 /// Why streaming nodes into the file stopped: the layout, or the disk.
@@ -346,6 +581,20 @@ impl From<LayoutError> for WriteFailure {
     }
 }
 
+/// The first node of a page whose descriptor breaks what the traversals rely
+/// on: an inner node's children after it, in the node array and in one page
+/// (so one page-table look-up finds them). This is all a page needs to be used
+/// as it is; it reads each descriptor once and writes nothing.
+pub fn check_descriptors(first_slot: u64, nodes: &[Descriptor], slots: u64, page_size: u32) -> Option<u64> {
+    let ps = page_size as u64;
+    nodes.iter().enumerate().find_map(|(k, d)| {
+        let i = first_slot + k as u64;
+        let (f, n) = (d.first_child as u64, d.child_count() as u64);
+        let bad = n != 0 && (f <= i || f + n > slots || f / ps != (f + n - 1) / ps);
+        bad.then_some(i)
+    })
+}
+
 /// An open, checked `.svo` file: header, level counts, SubspaceLinks and page
 /// checksums are read and verified on open; node pages are read on demand.
 pub struct SvoFile {
@@ -354,9 +603,14 @@ pub struct SvoFile {
     pub nodes_per_level: Vec<u64>,
     pub links: Vec<SubspaceLink>,
     page_crcs: Vec<u32>,
+    /// Compressed files: each page's offset in the node section and stored length.
+    page_index: Option<Vec<(u64, u64)>>,
+    codec: Codec,
     nodes: Section,
     links_offset: u64,
     file: std::fs::File,
+    scratch: Vec<u8>,
+    unpacked: Vec<u8>,
     pub disk_bytes: u64,
 }
 
@@ -376,13 +630,13 @@ impl SvoFile {
                 .and_then(|_| file.read_exact(&mut buf))
                 .map_err(io_err(path, format!("read the {name}")))?;
             if crc32fast::hash(&buf) != s.crc {
-                let bytes = Some(s.offset..s.offset + s.length);
+                let bytes = Some(s.range());
                 return Err(damaged(path, format!("the {name} fail their checksum"), None, bytes));
             }
             Ok((s, buf))
         };
         let (levels_s, levels_bytes) = section(SECTION_LEVELS)?;
-        let levels_range = Some(levels_s.offset..levels_s.offset + levels_s.length);
+        let levels_range = Some(levels_s.range());
         if levels_bytes.len() != 8 * (h.levels as usize + 1) {
             return Err(damaged(path, "the level count table has the wrong size", None, levels_range));
         }
@@ -397,60 +651,85 @@ impl SvoFile {
         }
         let (crcs_s, crc_bytes) = section(SECTION_PAGE_CRCS)?;
         if crc_bytes.len() as u64 != 4 * h.page_count {
-            let bytes = Some(crcs_s.offset..crcs_s.offset + crcs_s.length);
+            let bytes = Some(crcs_s.range());
             return Err(damaged(path, "the page checksum table has the wrong size", None, bytes));
         }
         let page_crcs = crc_bytes.chunks_exact(4).map(|c| u32_at(c, 0)).collect();
         let (links_s, link_bytes) = section(SECTION_LINKS)?;
         if link_bytes.len() % std::mem::size_of::<SubspaceLink>() != 0 {
-            let bytes = Some(links_s.offset..links_s.offset + links_s.length);
+            let bytes = Some(links_s.range());
             return Err(damaged(path, "the subspace link table has the wrong size", None, bytes));
         }
         let links: Vec<SubspaceLink> = bytemuck::pod_collect_to_vec(&link_bytes);
         let nodes = *h
             .section(SECTION_NODES)
             .ok_or_else(|| damaged(path, "the header lists no node pages", None, header_range.clone()))?;
-        if nodes.layout != LAYOUT_SUBSPACE_LINKS {
+        if nodes.layout != LAYOUT_COMPACT_PAGES {
             return Err(SvoError::Foreign {
                 path: path.to_path_buf(),
                 reason: format!("unknown node layout {}", nodes.layout),
             });
         }
-        if nodes.length != h.node_count * NODE_BYTES as u64 {
-            let what = "the node section's length disagrees with the node count";
-            return Err(damaged(path, what, None, header_range));
-        }
+        let codec = Codec::from_code(nodes.codec).ok_or_else(|| SvoError::Foreign {
+            path: path.to_path_buf(),
+            reason: format!("unknown page codec {}", nodes.codec),
+        })?;
+        let page_index = match codec {
+            Codec::None => {
+                if nodes.length != h.slot_count * NODE_BYTES {
+                    let what = "the node section's length disagrees with the slot count";
+                    return Err(damaged(path, what, None, header_range));
+                }
+                None
+            }
+            Codec::Lz4 => {
+                let (index_s, index_bytes) = section(SECTION_PAGE_INDEX)?;
+                let entries: Vec<(u64, u64)> = index_bytes
+                    .chunks_exact(INDEX_ENTRY_BYTES)
+                    .map(|c| (u64_at(c, 0), u64_at(c, 8)))
+                    .collect();
+                let fits = |&(o, l): &(u64, u64)| o.checked_add(l).is_some_and(|e| e <= nodes.length);
+                if index_bytes.len() as u64 != INDEX_ENTRY_BYTES as u64 * h.page_count
+                    || !entries.iter().all(fits)
+                {
+                    let what = "the page index disagrees with the page count or the node section";
+                    return Err(damaged(path, what, None, Some(index_s.range())));
+                }
+                Some(entries)
+            }
+        };
         let f = SvoFile {
             path: path.to_path_buf(),
             header: h,
             nodes_per_level,
             links,
             page_crcs,
+            page_index,
+            codec,
             nodes,
             links_offset: links_s.offset,
             file,
+            scratch: Vec::new(),
+            unpacked: Vec::new(),
             disk_bytes: len,
         };
-        super::load::check_links(&f.links, f.header.node_count).map_err(|e| f.link_damage(e))?;
+        let h = &f.header;
+        check_links(&f.links, h.node_count, h.slot_count, h.page_size).map_err(|e| f.link_damage(e))?;
         Ok(f)
     }
 
     /// Where a link error's damage lies: the link's entry in the link table and
-    /// the page its nodes are in; for a node, the node's page and bytes.
+    /// the page its nodes are in.
     pub fn link_damage(&self, e: LinkError) -> SvoError {
         let link_bytes = std::mem::size_of::<SubspaceLink>() as u64;
         let ps = self.header.page_size as u64;
-        let (page, bytes) = match (&e, e.link()) {
-            (LinkError::Unlinked(node), _) => {
-                let at = self.nodes.offset + *node as u64 * NODE_BYTES as u64;
-                (Some(*node as u64 / ps), Some(at..at + NODE_BYTES as u64))
-            }
-            (_, Some(l)) => {
+        let (page, bytes) = match e.link() {
+            Some(l) => {
                 let page = self.links.get(l as usize).map(|k| k.start_node as u64 / ps);
                 let at = self.links_offset + l as u64 * link_bytes;
                 (page, Some(at..at + link_bytes))
             }
-            (_, None) => {
+            None => {
                 let end = self.links_offset + self.links.len() as u64 * link_bytes;
                 (None, Some(self.links_offset..end))
             }
@@ -458,72 +737,121 @@ impl SvoFile {
         damaged(&self.path, e.to_string(), page, bytes)
     }
 
-    /// Byte range of `page`'s nodes in the file.
-    pub fn page_bytes(&self, page: u64) -> Range<u64> {
-        let r = self.page_nodes(page);
-        let base = self.nodes.offset;
-        base + r.start * NODE_BYTES as u64..base + r.end * NODE_BYTES as u64
+    /// The page codec.
+    pub fn codec(&self) -> Codec {
+        self.codec
     }
 
-    /// Byte offset of the node array in the file.
+    /// Byte range of `page` in the file, as stored.
+    pub fn page_bytes(&self, page: u64) -> Range<u64> {
+        let base = self.nodes.offset;
+        match &self.page_index {
+            None => {
+                let r = self.header.page_slots(page);
+                base + r.start * NODE_BYTES..base + r.end * NODE_BYTES
+            }
+            Some(ix) => {
+                let (o, l) = ix.get(page as usize).copied().unwrap_or((0, 0));
+                base + o..base + o + l
+            }
+        }
+    }
+
+    /// Byte offset of the node section in the file.
     pub fn node_offset(&self) -> u64 {
         self.nodes.offset
     }
 
     /// Node index range of `page`.
-    pub fn page_nodes(&self, page: u64) -> std::ops::Range<u64> {
-        let ps = self.header.page_size as u64;
-        page * ps..((page + 1) * ps).min(self.header.node_count)
+    pub fn page_nodes(&self, page: u64) -> Range<u64> {
+        self.header.page_slots(page)
     }
 
-    /// Reads `page` into `out` (resized to the page's node count), checking its
-    /// checksum; a damaged page is an error saying which and where.
-    pub fn read_page(&mut self, page: u64, out: &mut Vec<StorageNode>) -> Result<(), SvoError> {
+    /// Reads `page` into `nodes` and `attrs` (each as long as the page has
+    /// slots), checking its checksum and its descriptors
+    /// ([`check_descriptors`]); a damaged page is an error saying which and
+    /// where. Uncompressed, the bytes go straight from the file into place.
+    pub fn read_page_into(
+        &mut self,
+        page: u64,
+        nodes: &mut [Descriptor],
+        attrs: &mut [Attributes],
+    ) -> Result<(), SvoError> {
         let r = self.page_nodes(page);
+        let n = (r.end - r.start) as usize;
+        assert!(nodes.len() == n && attrs.len() == n, "page {page} has {n} slots");
         let range = self.page_bytes(page);
-        let mut bytes = vec![0u8; (range.end - range.start) as usize];
-        self.file
-            .seek(SeekFrom::Start(range.start))
-            .and_then(|_| self.file.read_exact(&mut bytes))
-            .map_err(io_err(&self.path, format!("read page {page}")))?;
-        if self.page_crcs.get(page as usize).copied() != Some(crc32fast::hash(&bytes)) {
+        let read_err = io_err(&self.path, format!("read page {page}"));
+        let crc = match self.codec {
+            Codec::None => {
+                let (d, a): (&mut [u8], &mut [u8]) =
+                    (bytemuck::cast_slice_mut(nodes), bytemuck::cast_slice_mut(attrs));
+                self.file
+                    .seek(SeekFrom::Start(range.start))
+                    .and_then(|_| self.file.read_exact(d))
+                    .and_then(|_| self.file.read_exact(a))
+                    .map_err(read_err)?;
+                let mut h = crc32fast::Hasher::new();
+                h.update(d);
+                h.update(a);
+                h.finalize()
+            }
+            Codec::Lz4 => {
+                self.scratch.resize((range.end - range.start) as usize, 0);
+                self.file
+                    .seek(SeekFrom::Start(range.start))
+                    .and_then(|_| self.file.read_exact(&mut self.scratch))
+                    .map_err(read_err)?;
+                crc32fast::hash(&self.scratch)
+            }
+        };
+        if self.page_crcs.get(page as usize).copied() != Some(crc) {
             let what = format!("nodes {}..{} fail their checksum", r.start, r.end);
             return Err(damaged(&self.path, what, Some(page), Some(range)));
         }
-        out.clear();
-        out.extend(bytemuck::pod_collect_to_vec::<u8, StorageNode>(&bytes));
-        Ok(())
-    }
-
-    /// Reads every page, checking every checksum.
-    pub fn read_all_storage(&mut self) -> Result<Vec<StorageNode>, SvoError> {
-        let mut all = Vec::with_capacity(self.header.node_count as usize);
-        let mut page = Vec::new();
-        for p in 0..self.header.page_count {
-            self.read_page(p, &mut page)?;
-            all.extend_from_slice(&page);
+        if self.codec == Codec::Lz4 {
+            self.unpacked.resize(n * NODE_BYTES as usize, 0);
+            let ok = lz4_flex::block::decompress_into(&self.scratch, &mut self.unpacked);
+            if ok.ok() != Some(self.unpacked.len()) {
+                let what = format!("nodes {}..{} do not decompress to their page", r.start, r.end);
+                return Err(damaged(&self.path, what, Some(page), Some(range)));
+            }
+            let (d, a) = self.unpacked.split_at(n * DESC_BYTES as usize);
+            bytemuck::cast_slice_mut::<_, u8>(nodes).copy_from_slice(d);
+            bytemuck::cast_slice_mut::<_, u8>(attrs).copy_from_slice(a);
         }
-        Ok(all)
+        let h = &self.header;
+        if let Some(i) = check_descriptors(r.start, nodes, h.slot_count, h.page_size) {
+            let at = if self.codec == Codec::None {
+                range.start + (i - r.start) * DESC_BYTES
+            } else {
+                range.start
+            };
+            let what = format!("node {i} names children outside one page after it");
+            let bytes = if self.codec == Codec::None { at..at + DESC_BYTES } else { range };
+            return Err(damaged(&self.path, what, Some(page), Some(bytes)));
+        }
+        Ok(())
     }
 }
 
-/// Reads a whole `.svo` file, checking every checksum, and builds the
-/// traversal data for every SubspaceLink (the full load).
+/// Reads a whole `.svo` file into flat arrays, checking every checksum and
+/// every page's descriptors, as a full load through the page store does.
 pub fn read(path: &Path) -> Result<Octree, SvoError> {
     let mut f = SvoFile::open(path)?;
-    let storage = f.read_all_storage()?;
-    if let Some(i) = storage.iter().position(|n| !Vec3::from(n.normal).is_finite()) {
-        let at = f.nodes.offset + (i * NODE_BYTES) as u64;
-        let (what, page) =
-            (format!("node {i} has a non-finite normal"), i as u64 / f.header.page_size as u64);
-        return Err(damaged(path, what, Some(page), Some(at..at + NODE_BYTES as u64)));
+    let slots = f.header.slot_count as usize;
+    let mut nodes = vec![Descriptor::default(); slots];
+    let mut attrs = vec![Attributes::default(); slots];
+    for p in 0..f.header.page_count {
+        let r = f.page_nodes(p);
+        let r = r.start as usize..r.end as usize;
+        f.read_page_into(p, &mut nodes[r.clone()], &mut attrs[r])?;
     }
-    let traversal = super::load::link_all(&storage, &f.links).map_err(|e| f.link_damage(e))?;
     Ok(Octree {
         root: f.header.root,
         levels: f.header.levels,
-        storage,
-        traversal,
+        nodes,
+        attrs,
         nodes_per_level: f.nodes_per_level,
     })
 }
@@ -549,19 +877,26 @@ mod tests {
     }
 
     #[test]
-    fn round_trip_rebuilds_identical_tree() {
+    fn round_trip_gives_the_relaid_out_tree() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("t.svo");
         let t = sample_tree();
-        let bytes = write(&t, &p, 64).unwrap();
-        assert_eq!(std::fs::metadata(&p).unwrap().len(), bytes);
-        let back = read(&p).unwrap();
-        let t = super::super::relayout(&t, 64);
-        assert_eq!(back.storage, t.storage);
-        assert_eq!(back.traversal, t.traversal);
-        assert_eq!(back.nodes_per_level, t.nodes_per_level);
-        assert_eq!(back.root, t.root);
-        assert_eq!(back.levels, 5);
+        for codec in [Codec::None, Codec::Lz4] {
+            let w = write_with(&t, &p, WriteOptions { page_size: 64, codec }).unwrap();
+            assert_eq!(std::fs::metadata(&p).unwrap().len(), w.disk_bytes);
+            let back = read(&p).unwrap();
+            let re = super::super::relayout(&t, 64);
+            assert_eq!(back.nodes, re.nodes);
+            assert_eq!(back.attrs, re.attrs);
+            assert_eq!(back.nodes_per_level, t.nodes_per_level);
+            assert_eq!(back.root, t.root);
+            assert_eq!(back.levels, 5);
+        }
+    }
+
+    /// Where page `page` of 64 slots starts in an uncompressed file.
+    fn page_at(page: usize) -> usize {
+        HEADER_BYTES + 4 * SECTION_BYTES + page * 64 * NODE_BYTES as usize
     }
 
     fn damaged(f: impl FnOnce(&mut Vec<u8>)) -> String {
@@ -579,10 +914,8 @@ mod tests {
     #[test]
     fn flipped_bit_in_a_page_is_located() {
         // Nodes follow the header and section table; this is in page 1.
-        let at = HEADER_BYTES + 4 * SECTION_BYTES + 64 * NODE_BYTES + 40;
-        let e = damaged(|b| b[at] ^= 0x10);
-        let page1 = HEADER_BYTES + 4 * SECTION_BYTES + 64 * NODE_BYTES;
-        let bytes = format!("bytes {page1}..{}", page1 + 64 * NODE_BYTES);
+        let e = damaged(|b| b[page_at(1) + 40] ^= 0x10);
+        let bytes = format!("bytes {}..{}", page_at(1), page_at(2));
         assert!(e.contains("damaged") && e.contains("nodes 64..128") && e.contains("page 1,"), "{e}");
         assert!(e.contains(&bytes), "{e}");
     }
@@ -590,7 +923,7 @@ mod tests {
     #[test]
     fn flipped_bit_in_header_is_detected() {
         let e = damaged(|b| b[17] ^= 1);
-        assert!(e.contains("damaged: the header fails its checksum (bytes 0..192)"), "{e}");
+        assert!(e.contains("damaged: the header fails its checksum (bytes 0..200)"), "{e}");
     }
 
     #[test]
@@ -598,12 +931,52 @@ mod tests {
         let e = damaged(|b| b.truncate(b.len() - 7));
         assert!(e.contains("truncated"), "{e}");
         let e = damaged(|b| b[8] = 9);
-        assert!(e.contains("unsupported file version 9"), "{e}");
+        assert!(e.contains("unsupported file version 9") && e.contains("voxelize"), "{e}");
         let e = damaged(|b| b[0] = b'X');
         assert!(e.contains("not an svocast octree"), "{e}");
         let e = damaged(|b| b.truncate(10));
         assert!(e.contains("shorter than the header"), "{e}");
-        let e = damaged(|b| b[200] ^= 4);
+        let e = damaged(|b| b[300] ^= 4);
         assert!(e.contains("damaged"), "{e}");
+    }
+
+    /// A page whose checksum was forged to match still cannot make a node
+    /// name children outside one page after it: the descriptor check catches it.
+    #[test]
+    fn descriptors_naming_children_outside_their_page_are_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        let t = sample_tree();
+        write(&t, &p, 64).unwrap();
+        let f = SvoFile::open(&p).unwrap();
+        let crcs = *f.header.section(SECTION_PAGE_CRCS).unwrap();
+        let crcs_entry = f.header.sections.iter().position(|s| s.kind == SECTION_PAGE_CRCS).unwrap();
+        let header_bytes = f.header.bytes() as usize;
+        let slots = f.header.slot_count as u32;
+        let re = super::super::relayout(&t, 64);
+        let inner = (1..re.slots()).find(|&i| re.nodes[i].child_count() >= 2).unwrap();
+        let page = inner as u64 / 64;
+        let page_range = f.page_bytes(page);
+        drop(f);
+        let end_of_childs_page = (re.nodes[inner].first_child / 64 + 1) * 64 - 1;
+        for first in [0u32, inner as u32, slots - 1, u32::MAX - 3, end_of_childs_page] {
+            let mut b = std::fs::read(&p).unwrap();
+            let at = page_range.start as usize + (inner % 64) * DESC_BYTES as usize;
+            b[at..at + 4].copy_from_slice(&first.to_le_bytes());
+            // Forge the page's checksum, the checksum table's, and the header's.
+            let crc = crc32fast::hash(&b[page_range.start as usize..page_range.end as usize]);
+            let crcs_at = crcs.offset as usize;
+            b[crcs_at + 4 * page as usize..][..4].copy_from_slice(&crc.to_le_bytes());
+            let table_crc = crc32fast::hash(&b[crcs_at..crcs_at + crcs.length as usize]);
+            b[HEADER_BYTES + crcs_entry * SECTION_BYTES + 24..][..4]
+                .copy_from_slice(&table_crc.to_le_bytes());
+            b[68..72].fill(0);
+            let header_crc = crc32fast::hash(&b[..header_bytes]);
+            b[68..72].copy_from_slice(&header_crc.to_le_bytes());
+            std::fs::write(&p, &b).unwrap();
+            let e = read(&p).unwrap_err().to_string();
+            assert!(e.contains(&format!("node {inner} names children outside")), "first {first}: {e}");
+            assert!(e.contains(&format!("page {page},")), "{e}");
+        }
     }
 }

@@ -1,28 +1,33 @@
 //! Run-time loading (thesis 3.2.3): which SubspaceLinks are resident, page
-//! reference counts, reading pages, building their traversal data, and
-//! publishing new page tables in one step.
+//! reference counts, reading pages into place, and publishing new page tables
+//! in one step.
 //!
 //! A load step takes an axis-aligned region (the view frustum, tested against
 //! each link's subspace cube) and a desired depth; walks the links depth-first
 //! selecting those inside whose start depth is at most the desired depth (and
 //! whose parent is selected); keeps them within the memory budget, nearest and
 //! coarsest first; unloads resident links no longer selected (a page whose count
-//! drops to zero is unloaded); reads the missing pages in file order; builds
-//! traversal data link by link, copying resident traversal pages that gain links
-//! instead of writing them in place; and publishes the new table.
+//! drops to zero leaves the table, and its slot is reused once no snapshot holds
+//! it); reads the missing pages in file order straight into free slots, checking
+//! each page's CRC and descriptors; and publishes the new table. Pages are used
+//! as they are read: the thesis's creation of traversal data (ParentNodeLinks,
+//! copying pages that gain links) is gone, because nodes store their children
+//! and the page table says whether they are there.
 
 use super::file::SvoFile;
 use super::link::{SubspaceLink, NONE};
-use super::load::{link_up, unlink, OuterLinks, Workspace};
 use super::pages::{page_bytes, Pools, Snapshot, NOT_LOADED};
 use super::SvoError;
 use crate::geom::RootCube;
-use crate::octree::{StorageNode, TraversalNode};
 use arc_swap::ArcSwap;
 use glam::Vec3;
 use std::collections::{HashSet, VecDeque};
 use std::path::Path;
 use std::sync::Arc;
+
+/// Slots beyond the file's pages (or the budget's), for pages a view change
+/// unloads while a renderer still holds the snapshot that shows them.
+const SPARE_SLOTS: usize = 4;
 
 /// What the renderer needs loaded.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -41,20 +46,23 @@ impl Request {
     }
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default)]
 struct LinkState {
     loaded: bool,
     failed: bool,
-    outer: OuterLinks,
 }
 
 /// Cumulative loader figures.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LoadStats {
     pub pages_read: u64,
+    /// Node data read (descriptors and attributes, as used).
     pub bytes_read: u64,
+    /// Time reading pages into place, checking and (if stored compressed)
+    /// decompressing them.
     pub read_seconds: f64,
-    pub build_seconds: f64,
+    /// Time in load steps, selection and publishing included.
+    pub step_seconds: f64,
     pub damaged_pages: u64,
 }
 
@@ -84,8 +92,6 @@ pub struct Loader {
     published: Arc<ArcSwap<Snapshot>>,
     version: u64,
     shift: u32,
-    /// Slots kept free for copy-on-write of pages that gain or lose links.
-    reserve: usize,
     reported: HashSet<u64>,
     target_depth: u32,
     pub stats: LoadStats,
@@ -95,8 +101,9 @@ pub struct Loader {
 }
 
 impl Loader {
-    /// Opens `path` with room for `budget_bytes` of resident node data (storage
-    /// + traversal), or for the whole file when `None`.
+    /// Opens `path` with room for `budget_bytes` of resident node data
+    /// (descriptors and attributes), or for the whole file when `None`; a budget
+    /// larger than the file holds the file.
     pub fn open(path: &Path, budget_bytes: Option<u64>) -> Result<Loader, SvoError> {
         let file = SvoFile::open(path)?;
         let h = &file.header;
@@ -105,26 +112,26 @@ impl Loader {
         }
         let pages = h.page_count as usize;
         let pb = page_bytes(h.page_size);
-        let (slots, reserve) = match budget_bytes {
-            None => (pages + 4, 0),
+        let slots = match budget_bytes {
+            None => pages + SPARE_SLOTS,
             Some(b) => {
                 let slots = (b / pb) as usize;
-                let reserve = (slots / 16).max(4);
-                if slots < reserve + 2 {
+                // The root's page and one more to swap with.
+                if slots < 2 {
                     return Err(SvoError::Budget {
                         path: path.to_path_buf(),
                         budget_bytes: b,
                         page_bytes: pb,
                         slots,
-                        needed: reserve + 2,
+                        needed: 2,
                     });
                 }
-                (slots, reserve)
+                slots.min(pages + SPARE_SLOTS)
             }
         };
         let pools = Arc::new(Pools {
-            storage: super::pages::Pool::new(slots, h.page_size),
-            traversal: super::pages::Pool::new(slots, h.page_size),
+            nodes: super::pages::Pool::new(slots, h.page_size),
+            attrs: super::pages::Pool::new(slots, h.page_size),
             slots,
         });
         let shift = h.page_size.trailing_zeros();
@@ -135,7 +142,7 @@ impl Loader {
             shift,
             root: h.root,
             levels: h.levels,
-            node_count: h.node_count,
+            node_count: h.slot_count,
             page_size: h.page_size,
             pages_resident: 0,
             version: 0,
@@ -152,7 +159,6 @@ impl Loader {
             pools,
             version: 0,
             shift,
-            reserve,
             reported: HashSet::new(),
             target_depth: 0,
             stats: LoadStats::default(),
@@ -199,6 +205,10 @@ impl Loader {
     pub fn page_size(&self) -> u32 {
         self.file.header.page_size
     }
+    /// The open file (header, level counts, links).
+    pub fn file(&self) -> &SvoFile {
+        &self.file
+    }
     pub fn links(&self) -> &[SubspaceLink] {
         &self.links
     }
@@ -208,6 +218,10 @@ impl Loader {
     /// Bytes the pools reserve: the memory budget in pages.
     pub fn capacity_bytes(&self) -> u64 {
         self.pools.slots as u64 * page_bytes(self.page_size())
+    }
+    /// Bytes of node data resident now.
+    pub fn resident_bytes(&self) -> u64 {
+        self.resident_pages() as u64 * page_bytes(self.page_size())
     }
     pub fn loaded_links(&self) -> usize {
         self.state.iter().filter(|s| s.loaded).count()
@@ -233,8 +247,8 @@ impl Loader {
 
     /// The links a request selects, and the depth they complete: the deepest
     /// depth D ≤ the desired one at which every selected link starting at or
-    /// above D fits the budget (less the copy-on-write reserve). What does not
-    /// fit is least needed: the deepest levels go first.
+    /// above D fits the budget. What does not fit is least needed: the deepest
+    /// levels go first.
     fn selected(&self, req: &Request) -> (Vec<usize>, u32) {
         let mut found: Vec<(u32, usize)> = Vec::new();
         if self.links.is_empty() {
@@ -262,7 +276,7 @@ impl Loader {
             todo.extend(l.children.iter().filter(|&&c| c != NONE).map(|&c| c as usize));
         }
         found.sort_unstable();
-        let allowed = self.pools.slots - self.reserve;
+        let allowed = self.pools.slots;
         let mut pages = HashSet::new();
         let mut depth = req.depth;
         let mut k = 0;
@@ -296,38 +310,29 @@ impl Loader {
     /// One load step toward `req`, reading at most `max_pages` new pages, then
     /// publishing. Call repeatedly until `pending` is zero.
     pub fn step(&mut self, req: &Request, max_pages: usize) -> Step {
+        let t_step = std::time::Instant::now();
         self.reclaim();
         let (wanted, depth) = self.selected(req);
         self.target_depth = depth;
         let wanted_set: HashSet<usize> = wanted.iter().copied().collect();
         let mut step = Step::default();
-        let mut fresh: HashSet<u32> = HashSet::new();
         let mut retire: Vec<u32> = Vec::new();
-        let t_build = std::time::Instant::now();
 
-        // Unload what is no longer wanted, children before parents.
-        for s in (0..self.links.len()).rev() {
+        // Unload what is no longer wanted.
+        for s in 0..self.links.len() {
             if !self.state[s].loaded || wanted_set.contains(&s) {
                 continue;
-            }
-            if self.free.len() < self.cow_slots(s, &fresh) {
-                break;
-            }
-            let outer = std::mem::take(&mut self.state[s].outer);
-            {
-                let mut ws = self.workspace(&mut fresh, &mut retire);
-                unlink(&mut ws, &outer);
             }
             self.state[s].loaded = false;
             let p = self.page_of(s);
             self.page_refs[p] -= 1;
             if self.page_refs[p] == 0 {
-                self.drop_page(p, &mut fresh, &mut retire);
+                retire.push(std::mem::replace(&mut self.table[p], NOT_LOADED));
             }
             step.unloaded += 1;
         }
 
-        // Read the missing pages of wanted links, in file order.
+        // Read the missing pages of wanted links, in file order, into free slots.
         let mut to_read: Vec<usize> = wanted
             .iter()
             .filter(|&&s| !self.state[s].loaded)
@@ -337,70 +342,45 @@ impl Loader {
             .into_iter()
             .collect();
         to_read.sort_unstable();
-        to_read.truncate(max_pages.min(self.free.len().saturating_sub(self.reserve.min(self.free.len()))));
+        to_read.truncate(max_pages.min(self.free.len()));
         let t_read = std::time::Instant::now();
-        let mut buf: Vec<StorageNode> = Vec::new();
         for &p in &to_read {
-            match self.file.read_page(p as u64, &mut buf) {
+            let slot = self.free.pop().expect("counted above");
+            let slots = self.file.page_nodes(p as u64);
+            let n = (slots.end - slots.start) as usize;
+            // SAFETY: a free slot is referenced by no published table, and the
+            // loader holds no other reference into it.
+            let (nodes, attrs) = unsafe {
+                (
+                    self.pools.nodes.slot_mut_unpublished(slot as usize, n),
+                    self.pools.attrs.slot_mut_unpublished(slot as usize, n),
+                )
+            };
+            match self.file.read_page_into(p as u64, nodes, attrs) {
                 Ok(()) => {
-                    let slot = self.free.pop().expect("counted above");
-                    let base = (slot as usize) << self.shift;
-                    for (k, n) in buf.iter().enumerate() {
-                        // SAFETY: a free slot is referenced by no published table.
-                        unsafe { *self.pools.storage.get_mut_unpublished(base + k) = *n };
-                    }
                     self.table[p] = slot;
-                    fresh.insert(p as u32);
                     self.stats.pages_read += 1;
-                    self.stats.bytes_read += (buf.len() * std::mem::size_of::<StorageNode>()) as u64;
+                    self.stats.bytes_read += n as u64 * crate::octree::NODE_BYTES;
                 }
-                Err(e) => self.mark_page_failed(p, e),
+                Err(e) => {
+                    self.free.push(slot);
+                    self.mark_page_failed(p, e);
+                }
             }
         }
         self.stats.read_seconds += t_read.elapsed().as_secs_f64();
 
-        // Build traversal data, parents first.
-        for &s in wanted.iter().collect::<std::collections::BTreeSet<_>>() {
-            let st = &self.state[s];
-            if st.loaded || st.failed {
-                continue;
-            }
-            let parent = self.links[s].parent;
-            if parent != NONE && !self.state[parent as usize].loaded {
-                continue;
-            }
+        // A wanted link whose page is resident is loaded.
+        for &s in &wanted {
             let p = self.page_of(s);
-            if self.table[p] == NOT_LOADED || self.free.len() < self.cow_slots(s, &fresh) {
+            let st = &mut self.state[s];
+            if st.loaded || st.failed || self.table[p] == NOT_LOADED {
                 continue;
             }
-            let result = {
-                let links = std::mem::take(&mut self.links);
-                let r = {
-                    let mut ws = self.workspace(&mut fresh, &mut retire);
-                    link_up(&mut ws, &links, s as u32)
-                };
-                self.links = links;
-                r
-            };
-            match result {
-                Ok(outer) => {
-                    self.state[s] = LinkState { loaded: true, failed: false, outer };
-                    self.page_refs[p] += 1;
-                    step.loaded += 1;
-                }
-                Err(e) => {
-                    let e = self.file.link_damage(e);
-                    self.mark_page_failed(p, e)
-                }
-            }
+            st.loaded = true;
+            self.page_refs[p] += 1;
+            step.loaded += 1;
         }
-        // Pages read for links that then failed hold nothing.
-        for &p in &to_read {
-            if self.page_refs[p] == 0 && self.table[p] != NOT_LOADED {
-                self.drop_page(p, &mut fresh, &mut retire);
-            }
-        }
-        self.stats.build_seconds += t_build.elapsed().as_secs_f64();
         step.pending = wanted.iter().filter(|&&s| !self.state[s].loaded && !self.state[s].failed).count();
         step.depth = depth;
         if step.loaded + step.unloaded > 0
@@ -409,6 +389,7 @@ impl Loader {
         {
             self.publish(retire);
         }
+        self.stats.step_seconds += t_step.elapsed().as_secs_f64();
         step
     }
 
@@ -418,31 +399,6 @@ impl Loader {
         // Depth 0 still selects the root link; an empty frustum selects nothing.
         let nothing = Request { frustum: Some([[0.0, 0.0, 0.0, -1.0]; 5]), ..none };
         self.step(&nothing, 0)
-    }
-
-    /// Slots a link-up or unlink of `s` may need for copy-on-write: one per
-    /// published page that it or its ancestor links live in (the pages its
-    /// nodes' parents can be in).
-    fn cow_slots(&self, s: usize, fresh: &HashSet<u32>) -> usize {
-        let mut pages = HashSet::new();
-        let mut a = s as u32;
-        while a != NONE {
-            let p = self.page_of(a as usize) as u32;
-            if !fresh.contains(&p) {
-                pages.insert(p);
-            }
-            a = self.links[a as usize].parent;
-        }
-        pages.len()
-    }
-
-    fn drop_page(&mut self, p: usize, fresh: &mut HashSet<u32>, retire: &mut Vec<u32>) {
-        let slot = std::mem::replace(&mut self.table[p], NOT_LOADED);
-        if fresh.remove(&(p as u32)) {
-            self.free.push(slot);
-        } else {
-            retire.push(slot);
-        }
     }
 
     fn mark_page_failed(&mut self, p: usize, error: SvoError) {
@@ -457,21 +413,6 @@ impl Loader {
         }
     }
 
-    fn workspace<'a>(
-        &'a mut self,
-        fresh: &'a mut HashSet<u32>,
-        retire: &'a mut Vec<u32>,
-    ) -> StepWorkspace<'a> {
-        StepWorkspace {
-            table: &mut self.table,
-            pools: &self.pools,
-            free: &mut self.free,
-            fresh,
-            retire,
-            shift: self.shift,
-        }
-    }
-
     fn publish(&mut self, retire: Vec<u32>) {
         self.version += 1;
         let h = &self.file.header;
@@ -481,7 +422,7 @@ impl Loader {
             shift: self.shift,
             root: h.root,
             levels: h.levels,
-            node_count: h.node_count,
+            node_count: h.slot_count,
             page_size: h.page_size,
             pages_resident: self.table.iter().filter(|&&s| s != NOT_LOADED).count(),
             version: self.version,
@@ -490,58 +431,6 @@ impl Loader {
         let old = self.published.swap(snap);
         self.retired.push_back((old, retire));
         self.reclaim();
-    }
-}
-
-/// The loader's working page table during a step: reads go through it; writes
-/// to a page readers can see first copy the page to a free slot.
-struct StepWorkspace<'a> {
-    table: &'a mut Vec<u32>,
-    pools: &'a Pools,
-    free: &'a mut Vec<u32>,
-    fresh: &'a mut HashSet<u32>,
-    retire: &'a mut Vec<u32>,
-    shift: u32,
-}
-
-impl StepWorkspace<'_> {
-    fn addr(&self, i: u32) -> usize {
-        let slot = self.table[(i >> self.shift) as usize];
-        debug_assert_ne!(slot, NOT_LOADED, "node {i} is not resident");
-        ((slot as usize) << self.shift) | (i & ((1 << self.shift) - 1)) as usize
-    }
-}
-
-impl Workspace for StepWorkspace<'_> {
-    fn storage(&self, i: u32) -> &StorageNode {
-        self.pools.storage.get(self.addr(i))
-    }
-    fn traversal(&self, i: u32) -> &TraversalNode {
-        self.pools.traversal.get(self.addr(i))
-    }
-    fn traversal_mut(&mut self, i: u32) -> &mut TraversalNode {
-        let page = i >> self.shift;
-        if !self.fresh.contains(&page) {
-            // Copy-on-write: readers may be using this page.
-            let old = self.table[page as usize];
-            let new = self.free.pop().expect("slots for copy-on-write were counted before the link-up");
-            let n = 1usize << self.shift;
-            let (o, w) = ((old as usize) << self.shift, (new as usize) << self.shift);
-            for k in 0..n {
-                let (s, t) = (*self.pools.storage.get(o + k), *self.pools.traversal.get(o + k));
-                // SAFETY: `new` is free (unpublished); `old` is only read.
-                unsafe {
-                    *self.pools.storage.get_mut_unpublished(w + k) = s;
-                    *self.pools.traversal.get_mut_unpublished(w + k) = t;
-                }
-            }
-            self.table[page as usize] = new;
-            self.retire.push(old);
-            self.fresh.insert(page);
-        }
-        let a = self.addr(i);
-        // SAFETY: the page's slot is unpublished (fresh this step).
-        unsafe { self.pools.traversal.get_mut_unpublished(a) }
     }
 }
 
@@ -667,7 +556,7 @@ mod tests {
         let f = SvoFile::open(&p).unwrap();
         let pages = f.header.page_count;
         // Flip a bit in the last page's nodes.
-        let last = (f.node_offset() + f.header.node_count * 16 - 5) as usize;
+        let last = (f.node_offset() + f.header.slot_count * crate::octree::NODE_BYTES - 5) as usize;
         drop(f);
         bytes[last] ^= 0x20;
         std::fs::write(&p, &bytes).unwrap();

@@ -1,41 +1,60 @@
-//! The virtualized octree (thesis 3.2): the `.svo` file, the SubspaceLink disk layout it writes, building
-//! traversal data from storage pages, and the page store the renderer reads
-//! through a page table.
+//! The virtualized octree (thesis 3.2): the `.svo` file, the SubspaceLink disk
+//! layout it writes, and the page store the renderer reads through a page
+//! table, pages used as the file stores them.
 
 pub mod error;
 pub mod file;
 pub mod layout;
 pub mod link;
-pub mod load;
 pub mod loader;
 pub mod pages;
 pub mod stream;
 
 pub use error::SvoError;
 pub use layout::{layout, Layout, LayoutError};
-pub use link::SubspaceLink;
-pub use load::LinkError;
+pub use link::{LinkError, SubspaceLink};
 pub use loader::{Loader, Request, Step};
 pub use pages::Snapshot;
 pub use stream::Streamer;
 
-use crate::octree::Octree;
+use crate::octree::{Attributes, Descriptor, Octree};
 
-/// `tree` renumbered into the SubspaceLink layout for pages of `page_size` nodes,
-/// with traversal data built link by link: what a full load of the file
+/// `tree` renumbered into the SubspaceLink layout for pages of `page_size`
+/// slots (padding slots included): what a full load of the file
 /// `store::file::write(tree, _, page_size)` gives.
 ///
 /// # Panics
-/// If `page_size` is zero, as [`layout`](fn@layout) does.
+/// If `page_size` is below [`layout::MIN_PAGE_SIZE`], as [`layout`](fn@layout) does.
 pub fn relayout(tree: &Octree, page_size: u32) -> Octree {
     let l = layout(tree, page_size);
-    let storage: Vec<_> = l.order.iter().map(|&o| tree.storage[o as usize]).collect();
-    let traversal = load::link_all(&storage, &l.links).expect("a fresh layout links up");
+    let mut new_index = vec![link::NONE; tree.slots()];
+    for (new, &old) in l.order.iter().enumerate() {
+        if old != link::NONE {
+            new_index[old as usize] = new as u32;
+        }
+    }
+    let nodes = l
+        .order
+        .iter()
+        .map(|&old| match old {
+            link::NONE => Descriptor::default(),
+            old => {
+                let n = tree.nodes[old as usize];
+                let first = if n.is_leaf() { 0 } else { new_index[n.first_child as usize] };
+                Descriptor { first_child: first, ..n }
+            }
+        })
+        .collect();
+    let attrs = l
+        .order
+        .iter()
+        .map(|&old| if old == link::NONE { Attributes::default() } else { tree.attrs[old as usize] })
+        .collect();
     Octree {
         root: tree.root,
         levels: tree.levels,
-        storage,
-        traversal,
+        nodes,
+        attrs,
         nodes_per_level: tree.nodes_per_level.clone(),
     }
 }
@@ -44,7 +63,6 @@ pub fn relayout(tree: &Octree, page_size: u32) -> Octree {
 mod tests {
     use super::*;
     use crate::geom::RootCube;
-    use crate::octree::{NodeStore, NIL};
     use crate::render::{trace_frame, Camera, Frame, Targets};
     use crate::traverse::testing::{random_tree, Rng};
     use crate::traverse::Algo;
@@ -56,68 +74,102 @@ mod tests {
         random_tree(&mut rng, RootCube { min: Vec3::new(-1.0, 0.0, 0.5), size: 3.0 }, levels, blocks, 3)
     }
 
+    /// The layout's claims, checked on every page size from the smallest: each
+    /// node once, in one link; every sibling group in one page and in one run;
+    /// links in one page each, with no more than a page's padding between
+    /// them; every level in path-key order.
     #[test]
-    fn layout_keeps_queues_in_pages_and_levels_in_key_order() {
-        let t = sample(7, 40);
-        for &ps in &[1u32, 7, 64, 500, 100_000] {
-            let l = layout(&t, ps);
-            let mut seen = vec![false; t.node_count()];
-            for &o in &l.order {
-                assert!(!std::mem::replace(&mut seen[o as usize], true), "each node once");
-            }
-            assert!(seen.iter().all(|&s| s));
-            for (i, link) in l.links.iter().enumerate() {
-                let r = link.nodes();
-                assert!(r.end <= t.node_count() as u32);
-                // A queue writes into one page only.
-                assert_eq!(r.start / ps, (r.end - 1) / ps, "link {i} straddles pages at page size {ps}");
-                for c in link.children.iter().filter(|&&c| c != link::NONE) {
-                    assert_eq!(l.links[*c as usize].parent, i as u32);
-                    assert!(*c as usize > i, "depth-first: children after parents");
+    fn layout_keeps_groups_and_queues_in_pages_and_levels_in_key_order() {
+        for t in [
+            sample(7, 40),
+            sample(5, 200),
+            random_tree(&mut Rng(3), RootCube { min: Vec3::ZERO, size: 1.0 }, 9, 8, 1),
+        ] {
+            for &ps in &[layout::MIN_PAGE_SIZE, 16, 17, 64, 500, 100_000] {
+                let l = layout(&t, ps);
+                let re = relayout(&t, ps);
+                let mut seen = vec![false; t.slots()];
+                for &o in l.order.iter().filter(|&&o| o != link::NONE) {
+                    assert!(!std::mem::replace(&mut seen[o as usize], true), "each node once");
                 }
-            }
-            // Every level is written in path-key order.
-            let cells = t.cells();
-            let mut last = vec![None::<u64>; t.levels as usize + 1];
-            for &o in &l.order {
-                let (d, c) = cells[o as usize];
-                let key = morton::encode(c[0], c[1], c[2]) ^ (u64::MAX >> (64 - 3 * d.max(1)));
-                if let Some(prev) = last[d as usize] {
-                    assert!(key > prev, "level {d} out of key order at page size {ps}");
+                assert!(seen.iter().all(|&s| s));
+                let padding = l.order.iter().filter(|&&o| o == link::NONE).count();
+                let pages = l.order.len().div_ceil(ps as usize);
+                assert!(padding <= 7 * pages, "{padding} padding slots in {pages} pages");
+                link::check_links(&l.links, t.node_count(), l.order.len() as u64, ps).unwrap();
+                for (i, link) in l.links.iter().enumerate() {
+                    let r = link.nodes();
+                    assert_eq!(r.start / ps, (r.end - 1) / ps, "link {i} straddles pages at page size {ps}");
+                    assert!(r.clone().all(|n| l.order[n as usize] != link::NONE), "links hold no padding");
+                    for c in link.children.iter().filter(|&&c| c != link::NONE) {
+                        assert_eq!(l.links[*c as usize].parent, i as u32);
+                        assert!(*c as usize > i, "depth-first: children after parents");
+                    }
                 }
-                last[d as usize] = Some(key);
+                // Siblings: one run of indices, in one page, after their parent.
+                for (i, n) in re.nodes.iter().enumerate().filter(|(_, n)| !n.is_leaf()) {
+                    let (f, k) = (n.first_child, n.child_count());
+                    assert!(f as usize > i);
+                    assert_eq!(f / ps, (f + k - 1) / ps, "node {i}'s children straddle pages at {ps}");
+                    let old = l.order[i] as usize;
+                    let o = t.nodes[old];
+                    for slot in (0..8).filter(|&s| o.has_child(s)) {
+                        assert_eq!(l.order[n.child(slot) as usize], o.child(slot), "child {slot} of {i}");
+                    }
+                }
+                // Every level is written in path-key order.
+                let cells = t.cells();
+                let mut last = vec![None::<u64>; t.levels as usize + 1];
+                for &o in l.order.iter().filter(|&&o| o != link::NONE) {
+                    let (d, c) = cells[o as usize];
+                    let key = morton::encode(c[0], c[1], c[2]) ^ (u64::MAX >> (64 - 3 * d.max(1)));
+                    if let Some(prev) = last[d as usize] {
+                        assert!(key > prev, "level {d} out of key order at page size {ps}");
+                    }
+                    last[d as usize] = Some(key);
+                }
             }
         }
+    }
+
+    #[test]
+    fn pages_smaller_than_a_node_and_its_children_are_refused() {
+        let t = sample(4, 5);
+        let dir = tempfile::tempdir().unwrap();
+        let e = file::write(&t, &dir.path().join("t.svo"), 8).unwrap_err();
+        let e = format!("{e}: {}", std::error::Error::source(&e).expect("the layout's error"));
+        assert!(e.contains("cannot hold a node and its eight children"), "{e}");
     }
 
     #[test]
     fn full_load_equals_the_in_memory_octree_and_renders_the_same() {
         let t = sample(6, 30);
         let dir = tempfile::tempdir().unwrap();
-        for &ps in &[3u32, 64, 4096] {
+        for &ps in &[16u32, 64, 4096] {
             let p = dir.path().join("t.svo");
             file::write(&t, &p, ps).unwrap();
             let loaded = file::read(&p).unwrap();
             let re = relayout(&t, ps);
-            assert_eq!(loaded.storage, re.storage);
-            assert_eq!(loaded.traversal, re.traversal);
-            assert!(loaded
-                .traversal
-                .iter()
-                .all(|n| n.children.iter().all(|&c| c == NIL || (c as usize) < n_nodes(&loaded))));
+            assert_eq!(loaded.nodes, re.nodes);
+            assert_eq!(loaded.attrs, re.attrs);
+            let store = Loader::open_full(&p).unwrap();
+            let snap = store.snapshot();
             // Same pictures: identical after renumbering, and byte-identical to
-            // the relaid-out in-memory octree.
+            // the relaid-out in-memory octree and the page store.
             let order = layout(&t, ps).order;
             for cam in [
                 Camera::framing(&t.root, 64, 48),
                 Camera::new(t.root.center(), Vec3::ZERO, Vec3::Y, 70.0, 40, 30),
             ] {
-                let (mut a, mut b, mut c) = (Frame::default(), Frame::default(), Frame::default());
+                let (mut a, mut b, mut c, mut d) =
+                    (Frame::default(), Frame::default(), Frame::default(), Frame::default());
                 trace_frame(Algo::Scalar, &t, &cam, t.levels, Targets::default(), &mut a);
                 trace_frame(Algo::Scalar, &loaded, &cam, t.levels, Targets::default(), &mut b);
                 trace_frame(Algo::Scalar, &re, &cam, t.levels, Targets::default(), &mut c);
+                trace_frame(Algo::Scalar, &*snap, &cam, t.levels, Targets::default(), &mut d);
                 assert_eq!(b.index, c.index);
                 assert_eq!(b.depth, c.depth);
+                assert_eq!(b.index, d.index);
                 let mapped: Vec<u32> =
                     b.index.iter().map(|&i| if i == u32::MAX { i } else { order[i as usize] }).collect();
                 assert_eq!(mapped, a.index);
@@ -127,27 +179,28 @@ mod tests {
         }
     }
 
-    fn n_nodes(t: &Octree) -> usize {
-        t.node_count()
-    }
-
     #[test]
     fn damaged_link_tables_are_errors_not_panics() {
         let t = sample(5, 10);
         let l = layout(&t, 16);
-        let storage: Vec<_> = l.order.iter().map(|&o| t.storage[o as usize]).collect();
-        let mut bad = l.links.clone();
-        bad[1].start_node_parent = 99_999;
-        assert!(load::link_all(&storage, &bad).is_err());
-        let mut bad = l.links.clone();
-        bad[2].node_count += 1;
-        assert!(load::link_all(&storage, &bad).is_err());
-        let mut bad = l.links.clone();
-        bad[1].subspace_cell[0] ^= 1;
-        assert!(load::link_all(&storage, &bad).is_err());
-        let mut bad_storage = storage.clone();
-        bad_storage[3].child_mask ^= 0x81;
-        assert!(load::link_all(&bad_storage, &l.links).is_err());
-        assert!(t.is_empty() || load::link_all(&storage, &l.links).is_ok());
+        let (n, slots) = (t.node_count(), l.order.len() as u64);
+        assert!(link::check_links(&l.links, n, slots, 16).is_ok());
+        let check = |f: &dyn Fn(&mut Vec<SubspaceLink>)| {
+            let mut bad = l.links.clone();
+            f(&mut bad);
+            link::check_links(&bad, n, slots, 16)
+        };
+        assert!(check(&|b| b[1].start_node_parent = 99_999).is_err());
+        assert!(check(&|b| b[2].node_count += 1).is_err());
+        assert!(check(&|b| b[1].subspace_cell[0] = 1 << 30).is_err());
+        // A link that lists itself, or a link past the table, as its child.
+        assert!(matches!(check(&|b| b[1].children[0] = 1), Err(LinkError::Child { link: 1, child: 1 })));
+        assert!(check(&|b| b[0].children[3] = 1_000_000).is_err());
+        // One link spanning every page.
+        assert!(check(&|b| {
+            b[0].node_count = slots as u32;
+            b.truncate(1)
+        })
+        .is_err());
     }
 }

@@ -6,27 +6,29 @@
 //! nodepointer = base + pageindex·pagesize + nodeindex mod pagesize
 //! ```
 //!
-//! Storage data and traversal data share the table and have their own base. A
-//! published [`Snapshot`] (table + pools) is immutable as far as readers can tell:
-//! the loader only ever writes slots that no published table references, and
-//! frees a slot only after every snapshot that referenced it is gone.
+//! Descriptors and attributes share the table and have their own base. A page
+//! is read into a free slot as the file stores it and never written again while
+//! it is resident: there is no traversal data to build or patch, so a published
+//! [`Snapshot`] (table + pools) is immutable. A slot is reused only after every
+//! snapshot whose table referenced it is gone.
 
 use crate::geom::RootCube;
-use crate::octree::{NodeStore, StorageNode, TraversalNode};
+use crate::octree::{Attributes, Descriptor, NodeStore, NODE_BYTES};
 use std::cell::UnsafeCell;
 use std::sync::Arc;
 
 /// A page table entry for a page that is not resident.
 pub const NOT_LOADED: u32 = u32::MAX;
 
-/// Bytes a resident page costs (storage + traversal data).
+/// Bytes a resident page costs (descriptors and attributes).
 pub fn page_bytes(page_size: u32) -> u64 {
-    page_size as u64 * (std::mem::size_of::<StorageNode>() + std::mem::size_of::<TraversalNode>()) as u64
+    page_size as u64 * NODE_BYTES
 }
 
 /// Fixed-capacity node memory divided into page slots.
 pub struct Pool<T> {
     cells: Box<[UnsafeCell<T>]>,
+    page_size: usize,
 }
 
 // SAFETY: readers only read slots reachable from a published table; the single
@@ -42,7 +44,7 @@ impl<T: Copy + bytemuck::Zeroable> Pool<T> {
         let b: Box<[T]> = bytemuck::zeroed_slice_box(n);
         // SAFETY: UnsafeCell<T> is repr(transparent) over T.
         let cells = unsafe { Box::from_raw(Box::into_raw(b) as *mut [UnsafeCell<T>]) };
-        Pool { cells }
+        Pool { cells, page_size: page_size as usize }
     }
 
     #[inline(always)]
@@ -51,22 +53,25 @@ impl<T: Copy + bytemuck::Zeroable> Pool<T> {
         unsafe { &*self.cells[i].get() }
     }
 
-    /// Mutable access to element `i` of a slot that no published table holds.
+    /// The first `len` elements of `slot`, to read a page into.
     ///
     /// # Safety
-    /// The caller (the loader) guarantees the slot is unpublished and that no
-    /// other reference to the element exists.
+    /// The caller (the loader) guarantees the slot is unpublished (no table a
+    /// reader may hold references it) and that no other reference into it exists.
     #[allow(clippy::mut_from_ref)]
-    #[inline]
-    pub unsafe fn get_mut_unpublished(&self, i: usize) -> &mut T {
-        unsafe { &mut *self.cells[i].get() }
+    pub unsafe fn slot_mut_unpublished(&self, slot: usize, len: usize) -> &mut [T] {
+        assert!(len <= self.page_size);
+        let cells = &self.cells[slot * self.page_size..slot * self.page_size + len];
+        // SAFETY: UnsafeCell<T> is repr(transparent) over T; exclusive by the
+        // caller's guarantee.
+        unsafe { std::slice::from_raw_parts_mut(UnsafeCell::raw_get(cells.as_ptr()), len) }
     }
 }
 
-/// Storage and traversal pools of one memory level.
+/// Descriptor and attribute pools of one memory level.
 pub struct Pools {
-    pub storage: Pool<StorageNode>,
-    pub traversal: Pool<TraversalNode>,
+    pub nodes: Pool<Descriptor>,
+    pub attrs: Pool<Attributes>,
     pub slots: usize,
 }
 
@@ -77,6 +82,7 @@ pub struct Snapshot {
     pub shift: u32,
     pub root: RootCube,
     pub levels: u32,
+    /// Node indices (nodes and padding slots).
     pub node_count: u64,
     pub page_size: u32,
     /// Pages with a slot in this table.
@@ -103,12 +109,18 @@ impl Snapshot {
 
 impl NodeStore for Snapshot {
     #[inline(always)]
-    fn traversal(&self, index: u32) -> &TraversalNode {
-        self.pools.traversal.get(self.address(index))
+    fn node(&self, index: u32) -> Descriptor {
+        *self.pools.nodes.get(self.address(index))
     }
     #[inline(always)]
-    fn storage(&self, index: u32) -> &StorageNode {
-        self.pools.storage.get(self.address(index))
+    fn children_resident(&self, first_child: u32) -> bool {
+        // Every page's descriptors were checked when it was read: a node's
+        // children lie in one page of the table.
+        self.table[(first_child >> self.shift) as usize] != NOT_LOADED
+    }
+    #[inline(always)]
+    fn attributes(&self, index: u32) -> Attributes {
+        *self.pools.attrs.get(self.address(index))
     }
     fn root_cube(&self) -> RootCube {
         self.root

@@ -180,8 +180,7 @@ mod tests {
             for &n in &f.index {
                 if n != u32::MAX {
                     assert!((n as u64) < snap.node_count);
-                    let s = snap.storage(n);
-                    assert!(Vec3::from(s.normal).is_finite());
+                    assert!(snap.node(n).normal_vec().is_finite());
                 }
             }
             streamer.request(Request { eye, frustum: Some(cam.frustum_planes()), depth: (i % 9) as u32 });

@@ -34,7 +34,7 @@
 
 use super::{clip_root, Counters, Hit, RayPacket, Traversal};
 use crate::geom::RootCube;
-use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use crate::octree::NodeStore;
 use glam::Vec3;
 
 /// The Laine–Karras traversal, applied to each lane of a packet in turn.
@@ -77,7 +77,7 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     };
     let world = |s: f32| (s0 + s) * cube.size;
     counters.visit(1);
-    if stop_depth == 0 || store.traversal(0).is_leaf() {
+    if stop_depth == 0 || store.node(0).is_leaf() {
         return Hit { node: 0, t: world(0.0) };
     }
     let entry = (o + dir * s0).to_array();
@@ -118,15 +118,17 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     for _ in 0..MAX_ITERATIONS {
         let tc = [t_at(0, pos[0]), t_at(1, pos[1]), t_at(2, pos[2])];
         let tc_max = tc[0].min(tc[1]).min(tc[2]);
-        let child = store.traversal(parent).children[idx ^ flip];
-        if child != NIL && t_min <= t_max {
+        let pd = store.node(parent);
+        let slot = idx ^ flip;
+        if pd.has_child(slot) && t_min <= t_max {
             let tv_max = t_max.min(tc_max);
             if t_min <= tv_max {
-                if child == NOT_RESIDENT {
+                if !store.children_resident(pd.first_child) {
                     return Hit { node: parent, t: world(t_min) };
                 }
+                let child = pd.child(slot);
                 counters.visit(1);
-                if S_MAX - scale >= stop_depth || store.traversal(child).is_leaf() {
+                if S_MAX - scale >= stop_depth || store.node(child).is_leaf() {
                     return Hit { node: child, t: world(t_min) };
                 }
                 // PUSH
@@ -374,13 +376,13 @@ mod tests {
     fn non_resident_children_stop_at_the_parent_as_in_scalar() {
         let mut rng = Rng(14);
         let root = RootCube { min: Vec3::ZERO, size: 2.0 };
-        let mut t = random_tree(&mut rng, root, 6, 30, 2);
-        // Unload every child of the depth-3 nodes with an even index.
-        for i in 0..t.traversal.len() {
-            if t.traversal[i].depth == 3 && i % 2 == 0 {
-                for c in t.traversal[i].children.iter_mut().filter(|c| **c != NIL) {
-                    *c = NOT_RESIDENT;
-                }
+        let tree = random_tree(&mut rng, root, 6, 30, 2);
+        let cells = tree.cells();
+        let mut t = Partial::new(tree);
+        // Unload the children of the depth-3 nodes with an even index.
+        for (i, &(depth, _)) in cells.iter().enumerate() {
+            if depth == 3 && i % 2 == 0 {
+                t.unload_children(i);
             }
         }
         let rays = random_rays(&mut rng, &root, 20_000);
@@ -389,7 +391,7 @@ mod tests {
             let (e, s) = (trace_one::<Esvo, _>(&t, o, d, 6), trace_one::<Scalar, _>(&t, o, d, 6));
             assert_eq!(e.node, s.node, "{o} {d}");
             assert!(!s.is_hit() || (e.t - s.t).abs() <= 1e-5 * s.t.max(1.0), "{o} {d}: {e:?} {s:?}");
-            stand_ins += (s.is_hit() && t.traversal[s.node as usize].depth == 3) as usize;
+            stand_ins += (s.is_hit() && cells[s.node as usize].0 == 3) as usize;
         }
         assert!(stand_ins > 100, "the test exercises non-resident children: {stand_ins}");
     }
@@ -436,7 +438,7 @@ mod tests {
         // Stop depth 0 and 1 return the root and A's parent.
         assert_eq!(trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::X, 0), Hit { node: 0, t: 1.0 });
         let h = trace_one::<Esvo, _>(&t, Vec3::new(-1.0, 1.5, 1.5), Vec3::X, 1);
-        assert_eq!((t.traversal[h.node as usize].depth, h.t), (1, 1.0));
+        assert_eq!((t.cells()[h.node as usize].0, h.t), (1, 1.0));
         let empty = tree_from_coords(t.root, 3, &[]);
         assert_eq!(trace_one::<Esvo, _>(&empty, Vec3::splat(-1.0), Vec3::ONE.normalize(), 3), Hit::MISS);
     }

@@ -3,7 +3,8 @@
 //!
 //! Every stack entry carries the node, its depth, the eight rays' segment
 //! parameters t_in and t_out as vectors, and the bitfield R of the rays the entry
-//! is valid for; the packet keeps the bitfield S of rays still looking for a hit.
+//! is valid for (and the node's centre planes, derived from its parent's at push
+//! as in [`super::scalar`]); the packet keeps the bitfield S of rays still looking for a hit.
 //! On a pop R ← R ∧ S; if the node is at the stop depth (or a leaf, or a stand-in
 //! for a non-resident child) the rays of R record it and leave S
 //! (VEC-UPDATE-RESULT, S ← S ⊕ R). Otherwise the sign masks P1…P6 of p_in and
@@ -26,21 +27,53 @@
 use super::scalar::{push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
-use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use crate::geom::child_planes;
+use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
 use std::mem::MaybeUninit;
 
 /// The literal N-ray traversal.
 pub struct Packet;
 
-/// A packet stack entry (thesis: node, depth, t_in[n], t_out[n], R).
+/// A packet stack entry (thesis: node, depth, t_in[n], t_out[n], R), with the
+/// node's centre planes (in the padding the two vectors' alignment leaves).
 #[derive(Clone, Copy)]
 pub(crate) struct Entry {
     pub tin: f32x8,
     pub tout: f32x8,
     pub node: u32,
     pub depth: u32,
+    pub planes: [f32; 3],
     pub r: u8,
+}
+
+impl Entry {
+    /// The root's entry for the rays of `r`.
+    #[inline(always)]
+    pub fn root(r: u8) -> Entry {
+        Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, planes: [0.0; 3], r }
+    }
+
+    /// The entry for child `slot` of the node `node` (`tn`) of this entry, or a
+    /// stand-in for it (a hit on the node itself) when the children's page is
+    /// not resident.
+    #[inline(always)]
+    pub fn child(
+        &self,
+        tn: &Descriptor,
+        resident: bool,
+        slot: usize,
+        tin: f32x8,
+        tout: f32x8,
+        r: u8,
+    ) -> Entry {
+        if resident {
+            let planes = child_planes(self.planes, self.depth, slot);
+            Entry { tin, tout, node: tn.child(slot), depth: self.depth + 1, planes, r }
+        } else {
+            Entry { tin, tout, node: self.node, depth: STAND_IN, planes: self.planes, r }
+        }
+    }
 }
 
 /// Every entry holds at least one ray and a ray is in at most as many entries as
@@ -165,19 +198,22 @@ pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
         return out;
     }
     let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-    stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
+    stack.push(Entry::root(s));
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;
     let fmax = f32x8::splat(f32::MAX);
-    while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
+    while let Some(e) = stack.pop() {
+        let Entry { tin, tout, node, depth, planes, r } = e;
         let mut r = r & s;
         if r == 0 {
             continue;
         }
         counters.visit(r);
-        let tn = store.traversal(node);
-        if depth >= stop_depth || tn.is_leaf() {
+        // At the stop depth (a stand-in's is past every one) the node is not
+        // read: it counts as a leaf.
+        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        if tn.is_leaf() {
             seg.record(&mut out, node, tin, r);
             s ^= r;
             if s == 0 {
@@ -185,7 +221,8 @@ pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
             }
             continue;
         }
-        let [px, py, pz] = tn.planes.map(f32x8::splat);
+        let resident = store.children_resident(tn.first_child);
+        let [px, py, pz] = planes.map(f32x8::splat);
         let (pin_x, pin_y, pin_z) = (ax + tin * dx, ay + tin * dy, az + tin * dz);
         let (pout_x, pout_y, pout_z) = (ax + tout * dx, ay + tout * dy, az + tout * dz);
         // VEC-SIGN-MASK: bit set = below the plane.
@@ -222,7 +259,7 @@ pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
             }
             let ma = bit(p[0], i, 2) | bit(p[1], i, 1) | bit(p[2], i, 0);
             let mb = bit(p[3], i, 2) | bit(p[4], i, 1) | bit(p[5], i, 0);
-            push_children(&mut stack, tn, node, depth, ma, mb, pf as usize, pl as usize, &ts, q);
+            push_children(&mut stack, &e, &tn, resident, ma, mb, pf as usize, pl as usize, &ts, q);
         }
     }
     out
@@ -268,9 +305,9 @@ impl Traversal for Packet {
 #[inline(always)]
 pub(crate) fn push_children(
     stack: &mut Stack<Entry, PACKET_STACK>,
-    tn: &crate::octree::TraversalNode,
-    node: u32,
-    depth: u32,
+    parent: &Entry,
+    tn: &Descriptor,
+    resident: bool,
     ma: usize,
     mb: usize,
     pfirst: usize,
@@ -279,15 +316,9 @@ pub(crate) fn push_children(
     q: u8,
 ) {
     push_back_to_front(ma, mb, pfirst, plast, *ts, |slot, tin, tout| {
-        let child = tn.children[slot];
-        if child == NIL {
-            return;
+        if tn.has_child(slot) {
+            stack.push(parent.child(tn, resident, slot, tin, tout, q));
         }
-        stack.push(if child == NOT_RESIDENT {
-            Entry { tin, tout, node, depth: STAND_IN, r: q }
-        } else {
-            Entry { tin, tout, node: child, depth: depth + 1, r: q }
-        });
     });
 }
 

@@ -24,10 +24,10 @@
 //! The equivalence tests hold it to the scalar traversal bit for bit.
 
 use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
-use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
-use super::simd::{bits, bits_i, f32x8, i32x8, lanes, vmax, vmin};
+use super::scalar::{push_back_to_front, sort_bits};
+use super::simd::{bits, f32x8, lanes, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
-use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use crate::octree::{Descriptor, NodeStore};
 
 /// The packet traversal with one shared child order.
 pub struct PacketFast;
@@ -99,15 +99,18 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
     let [ix, iy, iz] = seg.inv;
     // The nearest child of the last visit goes straight to the next iteration
     // rather than through the stack.
-    stack.push(Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, r: s });
-    while let Some(Entry { tin, tout, node, depth, r }) = stack.pop() {
+    stack.push(Entry::root(s));
+    while let Some(e) = stack.pop() {
+        let Entry { tin, tout, node, depth, planes, r } = e;
         let r = r & s;
         if r == 0 {
             continue;
         }
         counters.visit(r);
-        let tn = store.traversal(node);
-        if depth >= stop_depth || tn.is_leaf() {
+        // At the stop depth (a stand-in's is past every one) the node is not
+        // read: it counts as a leaf.
+        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        if tn.is_leaf() {
             seg.record(out, node, tin, r);
             s ^= r;
             if s == 0 {
@@ -115,7 +118,7 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
             }
             continue;
         }
-        let [px, py, pz] = tn.planes.map(f32x8::splat);
+        let [px, py, pz] = planes.map(f32x8::splat);
         // The scalar's sign masks and clamped plane parameters, lane by lane.
         let (lin_x, lin_y, lin_z) =
             ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
@@ -164,9 +167,10 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         // The rays whose segments touch each child's three sides: a superset of
         // those entering it, in scalar bit arithmetic, so that the vector test
         // below runs only for the (existing) children some ray may enter.
-        let present = !bits_i(i32x8::new(bytemuck::cast(tn.children)).simd_eq(i32x8::splat(NIL as i32)));
+        let present = tn.child_mask;
         let touch = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
         let touched = nonzero_bytes(touch);
+        let resident = store.children_resident(tn.first_child);
         // Back to front: ascending index with the direction bits flipped.
         let mut order = flip_bits(touched & present, flip);
         while order != 0 {
@@ -180,13 +184,7 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
             if m == 0 {
                 continue;
             }
-            let child = tn.children[c];
-            let e = if child == NOT_RESIDENT {
-                Entry { tin: lo, tout: hi, node, depth: STAND_IN, r: m }
-            } else {
-                Entry { tin: lo, tout: hi, node: child, depth: depth + 1, r: m }
-            };
-            stack.push(e);
+            stack.push(e.child(&tn, resident, c, lo, hi, m));
         }
     }
 }
@@ -281,7 +279,7 @@ mod tests {
         pub(super) static TIED: Cell<u64> = const { Cell::new(0) };
     }
 
-    fn takes_shared_path(t: &crate::octree::Octree, rays: &RayPacket) -> bool {
+    fn takes_shared_path(t: &(impl crate::octree::NodeStore + ?Sized), rays: &RayPacket) -> bool {
         shared_order(&Segments::new(t, rays)).is_some()
     }
 

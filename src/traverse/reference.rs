@@ -3,7 +3,7 @@
 //! cube alone (not from the traversal data's planes). Slow and obviously right;
 //! the fast traversals are checked against it.
 
-use crate::octree::{NodeStore, NIL};
+use crate::octree::NodeStore;
 use glam::DVec3;
 
 /// One candidate cell: node index and box. Cells are half-open, [lo, hi) on each
@@ -62,22 +62,27 @@ impl Reference {
         let exact_planes = (cube.size as f64).log2().fract() == 0.0
             && cube.min.to_array().iter().all(|&m| (m as f64 / leaf).fract() == 0.0);
         let (min, size) = (cube.min.as_dvec3(), cube.size as f64);
-        let mut todo = vec![(0u32, 0u32, [0u64; 3])];
-        while let Some((node, depth, c)) = todo.pop() {
-            let t = store.traversal(node);
-            if depth >= stop_depth || t.is_leaf() {
+        // (node, depth, cell, whether the cell stands in for a child that is
+        // not resident, and so reports its parent `node`).
+        let mut todo = vec![(0u32, 0u32, [0u64; 3], false)];
+        while let Some((node, depth, c, stand_in)) = todo.pop() {
+            let t = store.node(node);
+            if stand_in || depth >= stop_depth || t.is_leaf() {
                 let h = size / (1u64 << depth) as f64;
                 let lo = min + DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64) * h;
                 let hi_closed = c.map(|ck| ck + 1 == 1u64 << depth);
                 cells.push(Cell { node, lo, hi: lo + DVec3::splat(h), hi_closed });
                 continue;
             }
-            for slot in 0..8 {
-                let ch = t.children[slot];
-                if ch != NIL {
-                    // Thesis child index bit set = below the plane = lower half.
-                    let bit = |axis: usize| if slot & (4 >> axis) != 0 { 0 } else { 1 };
-                    todo.push((ch, depth + 1, [2 * c[0] + bit(0), 2 * c[1] + bit(1), 2 * c[2] + bit(2)]));
+            let resident = store.children_resident(t.first_child);
+            for slot in (0..8).filter(|&s| t.has_child(s)) {
+                // Thesis child index bit set = below the plane = lower half.
+                let bit = |axis: usize| if slot & (4 >> axis) != 0 { 0 } else { 1 };
+                let cell = [2 * c[0] + bit(0), 2 * c[1] + bit(1), 2 * c[2] + bit(2)];
+                if resident {
+                    todo.push((t.child(slot), depth + 1, cell, false));
+                } else {
+                    todo.push((node, depth + 1, cell, true));
                 }
             }
         }

@@ -2,8 +2,12 @@
 //!
 //! The ray is clipped to the root cube, giving the segment [a, b]; both ends go to
 //! voxel space, where the root is [−1, 1]³ and each node splits at its centre
-//! planes. An explicit stack holds (node, depth, tin, tout), the segment
-//! parameters where the ray enters and leaves the node. For a node:
+//! planes. An explicit stack holds (node, depth, tin, tout, planes), the segment
+//! parameters where the ray enters and leaves the node and the node's centre
+//! planes, derived from its parent's at push ([`child_planes`]): nodes store
+//! only their children (thesis 3.1 notes the planes can be computed in the
+//! traversal), and as dyadic rationals the derived planes are exactly the
+//! cell's. For a node:
 //!
 //! * sign masks A and B of p_in and p_out against the three centre planes (bit set
 //!   = below the plane; x = 4, y = 2, z = 1) are the child indices where the
@@ -29,8 +33,8 @@
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
 use super::{clip_root, Counters, Hit, RayPacket, Traversal};
-use crate::geom::RootCube;
-use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use crate::geom::{child_planes, RootCube};
+use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
 
 /// The single-ray traversal, applied to each lane of a packet in turn.
@@ -42,8 +46,8 @@ pub(crate) const STACK_SIZE: usize = 3 * crate::util::morton::MAX_LEVELS as usiz
 /// Direction components below this are flushed to zero before inversion.
 pub(crate) const TINY: f32 = 1e-20;
 
-/// Depth marking a stack entry that stands in for a non-resident child: it is
-/// popped as a hit on its parent, the deepest resident level.
+/// Depth marking a stack entry that stands in for a child whose page is not
+/// resident: it is popped as a hit on its parent, the deepest resident level.
 pub(crate) const STAND_IN: u32 = u32::MAX;
 
 /// The root cube in voxel space.
@@ -166,6 +170,8 @@ struct Entry {
     depth: u32,
     tin: f32,
     tout: f32,
+    /// The node's centre planes (voxel space).
+    planes: [f32; 3],
 }
 
 /// Traces one ray (thesis TRACERAY); `stop_depth` is the depth at which the
@@ -184,18 +190,19 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
-    let mut stack = [Entry { node: 0, depth: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
-    stack[0] = Entry { node: 0, depth: 0, tin: 0.0, tout: 1.0 };
+    let mut stack = [Entry { node: 0, depth: 0, tin: 0.0, tout: 0.0, planes: [0.0; 3] }; STACK_SIZE];
+    stack[0] = Entry { node: 0, depth: 0, tin: 0.0, tout: 1.0, planes: [0.0; 3] };
     let mut sp = 1usize;
     while sp > 0 {
         sp -= 1;
-        let Entry { node, depth, tin, tout } = stack[sp];
+        let Entry { node, depth, tin, tout, planes: pl } = stack[sp];
         counters.visit(1);
-        let tn = store.traversal(node);
-        if depth >= stop_depth || tn.is_leaf() {
+        // At the stop depth (a stand-in's is past every one) the node is not
+        // read: it counts as a leaf.
+        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        if tn.is_leaf() {
             return Hit { node, t: seg.world_t(tin) };
         }
-        let pl = tn.planes;
         let (a, d, inv) = (seg.a, seg.d, seg.inv);
         // p_in, p_out and their sign masks against the centre planes.
         let pin = [a[0] + tin * d[0], a[1] + tin * d[1], a[2] + tin * d[2]];
@@ -222,15 +229,16 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
         let tmax = tx.max(ty).max(tz);
         let tmid = tx.min(ty).max(tx.max(ty).min(tz));
         let (pfirst, plast) = sort_bits([tx, ty, tz], tmin, tmax);
+        let resident = store.children_resident(tn.first_child);
         push_back_to_front(ma, mb, pfirst, plast, [tin, tmin, tmid, tmax, tout], |slot, t_in, t_out| {
-            let child = tn.children[slot];
-            if child == NIL {
+            if !tn.has_child(slot) {
                 return;
             }
-            stack[sp] = if child == NOT_RESIDENT {
-                Entry { node, depth: STAND_IN, tin: t_in, tout: t_out }
+            stack[sp] = if resident {
+                let planes = child_planes(pl, depth, slot);
+                Entry { node: tn.child(slot), depth: depth + 1, tin: t_in, tout: t_out, planes }
             } else {
-                Entry { node: child, depth: depth + 1, tin: t_in, tout: t_out }
+                Entry { node, depth: STAND_IN, tin: t_in, tout: t_out, planes: pl }
             };
             sp += 1;
         });
@@ -334,13 +342,14 @@ mod tests {
         let mut rng = Rng(5);
         let root = RootCube { min: Vec3::ZERO, size: 1.0 };
         let t = random_tree(&mut rng, root, 6, 20, 1);
+        let cells = t.cells();
         let rays = random_rays(&mut rng, &root, 20_000);
         for stop in 0..6 {
             assert_agrees(&t, stop, &rays, &format!("stop {stop}"));
             for &(o, d) in &rays[..2000] {
                 let h = trace_one::<Scalar, _>(&t, o, d, stop);
                 if h.is_hit() {
-                    assert_eq!(t.traversal[h.node as usize].depth as u32, stop);
+                    assert_eq!(cells[h.node as usize].0, stop);
                 }
             }
         }

@@ -7,8 +7,7 @@ use super::reference::Reference;
 use super::scalar::Scalar;
 use super::{trace_one, Hit, LaneCounters, RayPacket, Traversal};
 use crate::geom::RootCube;
-use crate::octree::{build_from_voxels, NodeStore, Octree};
-use crate::octree::{NIL, NOT_RESIDENT};
+use crate::octree::{build_from_voxels, Attributes, Descriptor, NodeStore, Octree};
 use crate::util::morton::path_key;
 use crate::voxelize::Voxel;
 use glam::Vec3;
@@ -266,7 +265,7 @@ pub fn assert_matches_reference<T: Traversal, S: NodeStore + ?Sized>(
 
 /// `T` and the scalar traversal agree lane for lane, bit for bit, and every
 /// lane visits as many nodes as its scalar ray (its own pops, nothing skipped).
-pub fn assert_same<T: Traversal>(t: &Octree, rays: &RayPacket, stop: u32) {
+pub fn assert_same<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: &RayPacket, stop: u32) {
     let mut cs = LaneCounters::default();
     let mut cp = LaneCounters::default();
     let want = Scalar::trace(t, rays, stop, &mut cs);
@@ -285,27 +284,66 @@ pub fn assert_same<T: Traversal>(t: &Octree, rays: &RayPacket, stop: u32) {
     assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
 }
 
+/// An octree some of whose child groups are not resident, as a partly loaded
+/// page store shows them: `absent[i]` marks the group whose first child is node `i`.
+pub struct Partial {
+    pub tree: Octree,
+    pub absent: Vec<bool>,
+}
+
+impl Partial {
+    pub fn new(tree: Octree) -> Partial {
+        let absent = vec![false; tree.slots()];
+        Partial { tree, absent }
+    }
+    /// Marks node `i`'s children (if it has any) not resident.
+    pub fn unload_children(&mut self, i: usize) {
+        let n = self.tree.nodes[i];
+        if !n.is_leaf() {
+            self.absent[n.first_child as usize] = true;
+        }
+    }
+}
+
+impl NodeStore for Partial {
+    fn node(&self, index: u32) -> Descriptor {
+        self.tree.node(index)
+    }
+    fn children_resident(&self, first_child: u32) -> bool {
+        !self.absent[first_child as usize]
+    }
+    fn attributes(&self, index: u32) -> Attributes {
+        self.tree.attributes(index)
+    }
+    fn root_cube(&self) -> RootCube {
+        self.tree.root
+    }
+    fn levels(&self) -> u32 {
+        self.tree.levels
+    }
+    fn is_empty(&self) -> bool {
+        self.tree.is_empty()
+    }
+}
+
 /// A random tree made harder: some inner nodes turned into shallow leaves and
-/// some children marked non-resident, as a partly loaded page store shows them.
-pub fn mangled_tree(rng: &mut Rng, root: RootCube, levels: u32) -> Octree {
+/// some child groups not resident, as a partly loaded page store shows them.
+pub fn mangled_tree(rng: &mut Rng, root: RootCube, levels: u32) -> Partial {
     let blocks = 4 + rng.below(12) as usize;
     let block = 1 + rng.below(3) as u32;
     let mut t = random_tree(rng, root, levels, blocks, block);
-    let n = t.traversal.len();
+    let n = t.slots();
     for _ in 0..rng.below(4) {
         let i = rng.below(n as u64) as usize;
-        if t.traversal[i].depth > 0 {
-            t.traversal[i].child_mask = 0;
+        if i > 0 {
+            t.nodes[i].child_mask = 0;
         }
     }
+    let mut p = Partial::new(t);
     for _ in 0..rng.below(4) {
-        let i = rng.below(n as u64) as usize;
-        let node = &mut t.traversal[i];
-        if let Some(slot) = (0..8).find(|&s| node.children[s] != NIL) {
-            node.children[slot] = NOT_RESIDENT;
-        }
+        p.unload_children(rng.below(n as u64) as usize);
     }
-    t
+    p
 }
 
 /// A packet from one origin mixing the hard cases in its lanes: rays missing

@@ -43,6 +43,12 @@ impl AtomicFile {
         Ok(())
     }
 
+    /// Moves the write position to `offset`, for parts written out of order.
+    pub fn seek_to(&mut self, offset: u64) -> io::Result<()> {
+        use std::io::{Seek, SeekFrom};
+        self.writer().seek(SeekFrom::Start(offset)).map(|_| ())
+    }
+
     /// Flushes, syncs and renames the file into place.
     pub fn commit(mut self) -> io::Result<()> {
         let w = self.writer.take().expect("commit once");
