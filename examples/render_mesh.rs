@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut frame = Frame::default();
     trace_frame(Algo::fastest(), &*snapshot, &camera, loader.levels(), Targets::default(), &mut frame);
 
-    // The deferred pass: colour each pixel from its node's storage data.
+    // The deferred pass: colour each pixel from its node's normal and colour.
     let mut pixels = Vec::new();
     shade(&*snapshot, &camera, &frame, &Shading::default(), &mut pixels);
     output::write_png(&png, camera.width, camera.height, &pixels)?;

@@ -161,3 +161,42 @@ fn page_sizes_must_be_powers_of_two() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("power of two"));
 }
+
+/// `info`'s memory figures are what a full load holds and what the disk holds,
+/// and a file of an older version is refused with a message saying what to do.
+#[test]
+fn info_memory_figures_are_the_full_loads_and_old_files_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let svo = d.path().join("m.svo");
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "7", "--page-size", "128"]));
+    let info: serde_json::Value =
+        serde_json::from_str(ok(&svocast(&["info", s(&svo), "--json"])).lines().last().unwrap()).unwrap();
+    let (nodes, pages) = (info["nodes"].as_u64().unwrap(), info["pages"].as_u64().unwrap());
+    let (runtime, disk) = (info["runtime_bytes"].as_u64().unwrap(), info["disk_bytes"].as_u64().unwrap());
+    assert_eq!(disk, std::fs::metadata(&svo).unwrap().len());
+    assert_eq!(runtime, pages * 128 * svocast::octree::NODE_BYTES, "every page in a slot");
+    let per_node = info["bytes_per_node"].as_f64().unwrap();
+    assert!((per_node - runtime as f64 / nodes as f64).abs() < 1e-9, "{info}");
+    assert!((info["disk_bytes_per_node"].as_f64().unwrap() - disk as f64 / nodes as f64).abs() < 1e-9);
+    assert!(per_node <= 16.0, "{per_node} bytes per node");
+    // A full load through the page store holds exactly that.
+    let full = svocast::store::Loader::open_full(&svo).unwrap();
+    assert_eq!(full.resident_pages() as u64, pages);
+    assert_eq!(full.resident_bytes(), runtime);
+    drop(full);
+    // Version 2 (16-byte storage nodes) is refused, naming the cure.
+    let mut bytes = std::fs::read(&svo).unwrap();
+    bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+    std::fs::write(&svo, &bytes).unwrap();
+    for cmd in ["info", "render"] {
+        let o =
+            svocast(&[cmd, s(&svo), "-o", s(&d.path().join("v.png"))][..if cmd == "info" { 2 } else { 4 }]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("m.svo") && err.contains("unsupported file version 2") && err.contains("voxelize"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

@@ -102,7 +102,7 @@ pub(crate) struct RenderArgs {
     /// subspaces in (and out) while frames render.
     #[arg(long)]
     pub(crate) stream: bool,
-    /// With --stream: cap on resident node data (storage + traversal), in MB
+    /// With --stream: cap on resident node data (descriptors and attributes), in MB
     /// (default: room for the whole file).
     #[arg(long, requires = "stream")]
     pub(crate) memory_budget: Option<f64>,

@@ -168,7 +168,7 @@ mod tests {
             }
         }
         assert_eq!(cell_planes(1, [0, 1, 0]), [-0.5, 0.5, -0.5]);
-        // Child 7 is the lower corner, as in TraversalNode::child.
+        // Child 7 is the lower corner.
         assert_eq!(child_cell([3, 3, 3], 7), [6, 6, 6]);
         assert_eq!(child_cell([3, 3, 3], 0), [7, 7, 7]);
         assert_eq!(octant_below(0, 3, [7, 0, 4]), 2);

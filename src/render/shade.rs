@@ -1,6 +1,7 @@
 //! The deferred shading pass (thesis 4.2): each pixel's colour comes from the
-//! storage data of the node in the index buffer, like a deferred renderer's
-//! G-buffer resolve. Only the view asked for is computed.
+//! node in the index buffer (its RGB8 attributes and its 16-bit octahedral
+//! normal, decoded once per shaded pixel), like a deferred renderer's G-buffer
+//! resolve. Only the view asked for is computed.
 
 use super::{Camera, Frame};
 use crate::octree::NodeStore;

@@ -1,6 +1,6 @@
 //! An independent reference caster: f64 slab tests against every node cube at the
 //! stop depth, the geometry computed from integer cell coordinates and the root
-//! cube alone (not from the traversal data's planes). Slow and obviously right;
+//! cube alone (not from the planes the traversals derive). Slow and obviously right;
 //! the fast traversals are checked against it.
 
 use crate::octree::NodeStore;
