@@ -200,3 +200,31 @@ fn info_memory_figures_are_the_full_loads_and_old_files_are_refused() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// `voxelize --lz4` stores the same pages compressed: a smaller file that
+/// renders the same picture, whole or streamed.
+#[test]
+fn lz4_pages_make_a_smaller_file_with_the_same_picture() {
+    let d = tempfile::tempdir().unwrap();
+    let (plain, packed) = (d.path().join("p.svo"), d.path().join("z.svo"));
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&plain), "--levels", "7", "--page-size", "256"]));
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&packed), "--levels", "7", "--page-size", "256", "--lz4"]));
+    let info = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(ok(&svocast(&["info", s(p), "--json"])).lines().last().unwrap()).unwrap()
+    };
+    let (a, b) = (info(&plain), info(&packed));
+    assert_eq!((a["codec"].as_str(), b["codec"].as_str()), (Some("none"), Some("lz4")));
+    assert_eq!(a["runtime_bytes"], b["runtime_bytes"]);
+    assert!(b["disk_bytes"].as_u64().unwrap() < a["disk_bytes"].as_u64().unwrap() * 3 / 4, "{a} {b}");
+    let render = |p: &Path, extra: &[&str]| {
+        let (idx, png) = (d.path().join("i.u32"), d.path().join("r.png"));
+        let mut args = vec!["render", s(p), "-o", s(&png), "--index-out", s(&idx)];
+        args.extend_from_slice(&["--width", "64", "--height", "48", "--stop-depth", "5"]);
+        args.extend_from_slice(extra);
+        ok(&svocast(&args));
+        read_u32s(&idx)
+    };
+    assert_eq!(render(&plain, &[]), render(&packed, &[]));
+    let streamed = ["--stream", "--frames", "2", "--until-loaded"];
+    assert_eq!(render(&plain, &streamed), render(&packed, &streamed));
+}

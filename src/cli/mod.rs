@@ -79,6 +79,9 @@ struct VoxelizeArgs {
     /// Nodes per page in the file (a power of two).
     #[arg(long, default_value_t = file::DEFAULT_PAGE_SIZE)]
     page_size: u32,
+    /// Store each page LZ4-compressed: a smaller file, pages decompressed as they load.
+    #[arg(long)]
+    lz4: bool,
     /// Print a JSON summary as the last line.
     #[arg(long)]
     json: bool,
@@ -257,7 +260,10 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
         &mesh,
         &opts,
         &a.output,
-        file::WriteOptions { page_size: a.page_size, ..Default::default() },
+        file::WriteOptions {
+            page_size: a.page_size,
+            codec: if a.lz4 { file::Codec::Lz4 } else { file::Codec::None },
+        },
     );
     bar.finish_and_clear();
     let built = built?;
@@ -304,6 +310,7 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             "disk_bytes": disk, "runtime_bytes": runtime,
             "bytes_per_node": per_node(runtime), "disk_bytes_per_node": per_node(disk),
             "page_size": header.page_size, "pages": header.page_count, "subspaces": svo.links.len(),
+            "codec": format!("{:?}", svo.codec()).to_lowercase(),
         });
         println!("{j}");
     } else {
