@@ -67,16 +67,16 @@ pub fn half_edge(depth: u32) -> f32 {
 /// depth 23, so it equals [`cell_planes`] of the child's cell bit for bit.
 #[inline(always)]
 pub fn child_planes(planes: [f32; 3], depth: u32, slot: usize) -> [f32; 3] {
-    let q = half_edge(depth);
-    let mut p = planes;
-    for (axis, v) in p.iter_mut().enumerate() {
-        if slot & (4 >> axis) != 0 {
-            *v -= q;
-        } else {
-            *v += q;
-        }
-    }
-    p
+    offset_planes(planes, half_edge(depth), slot)
+}
+
+/// [`child_planes`] with the parent's `q` = [`half_edge`]`(depth)` given, for a
+/// traversal that pushes several children of one node: `p + (−q)` is `p − q`
+/// exactly, so this is the same float arithmetic without a branch per axis.
+#[inline(always)]
+pub fn offset_planes(planes: [f32; 3], q: f32, slot: usize) -> [f32; 3] {
+    let s = |bit: usize| if slot & bit != 0 { -q } else { q };
+    [planes[0] + s(4), planes[1] + s(2), planes[2] + s(1)]
 }
 
 /// A unit normal as a 16-bit octahedral code: the octahedron's unfolding

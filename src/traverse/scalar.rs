@@ -33,7 +33,7 @@
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
 use super::{clip_root, Counters, Hit, RayPacket, Traversal};
-use crate::geom::{child_planes, RootCube};
+use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
 
@@ -230,12 +230,13 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
         let tmid = tx.min(ty).max(tx.max(ty).min(tz));
         let (pfirst, plast) = sort_bits([tx, ty, tz], tmin, tmax);
         let resident = store.children_resident(tn.first_child);
+        let q = half_edge(depth);
         push_back_to_front(ma, mb, pfirst, plast, [tin, tmin, tmid, tmax, tout], |slot, t_in, t_out| {
             if !tn.has_child(slot) {
                 return;
             }
             stack[sp] = if resident {
-                let planes = child_planes(pl, depth, slot);
+                let planes = offset_planes(pl, q, slot);
                 Entry { node: tn.child(slot), depth: depth + 1, tin: t_in, tout: t_out, planes }
             } else {
                 Entry { node, depth: STAND_IN, tin: t_in, tout: t_out, planes: pl }
