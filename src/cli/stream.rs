@@ -48,18 +48,26 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let streamer = Streamer::start(store);
     let t_start = Instant::now();
+    let last_request = std::cell::Cell::new(None::<Request>);
     let request = |camera: &Camera, depth: u32| {
-        streamer.request(Request {
-            eye: camera.eye,
-            frustum: Some(camera.frustum_planes()),
-            depth: depth.min(stop),
-        })
+        let req = Request { eye: camera.eye, frustum: Some(camera.frustum_planes()), depth: depth.min(stop) };
+        // Sent again, the same request would only keep the loader from
+        // looking idle when a frame ends.
+        let new = last_request.get() != Some(req);
+        if new {
+            last_request.set(Some(req));
+            streamer.request(req);
+        }
+        new
     };
     let mut want = desired_depth(&Frame::default(), &camera, &root, levels, None);
     request(&camera, want);
     let mut jump = a.jump;
     let mut jumped_at: Option<f64> = None;
     let mut jump_loaded: Option<f64> = None;
+    // When the loader itself finished after the jump (`jump_loaded` is when a
+    // frame's end first saw it).
+    let mut jump_resident: Option<f64> = None;
     // The depth target drives the level of detail, so streaming always fills it.
     let view: View = a.view.into();
     let targets = Targets { depth: true, cost: view.needs_cost() };
@@ -70,6 +78,8 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let mut n = 0;
     let mut last_snapshot = streamer.snapshot();
     while n < max_frames {
+        // Loaded before this frame's snapshot: the frame shows the finished load.
+        let settled = streamer.idle() && streamer.pending() == 0;
         let snap = streamer.snapshot();
         // Stop where the loader is completing, so the finished picture is the
         // full load's at that depth; until then non-resident nodes stop rays early.
@@ -77,17 +87,18 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
         let frame_ms = pool.install(|| time_frames(algo, &*snap, &camera, stop, targets, &mut frame, 1))[0];
         ms.push(frame_ms);
         want = desired_depth(&frame, &camera, &root, levels, Some(want));
-        request(&camera, want);
+        let asked = request(&camera, want);
         for w in streamer.take_warnings() {
             eprintln!("warning: {}; its subspaces stay at the coarser level", chain(&w));
         }
         let pending = streamer.pending();
-        let loaded = streamer.idle() && pending == 0;
+        let loaded = settled && !asked;
         if loaded && filled_at.is_none() {
             filled_at = Some(t_start.elapsed().as_secs_f64());
         }
         if let (true, Some(at), None) = (loaded, jumped_at, jump_loaded) {
             jump_loaded = Some(t_start.elapsed().as_secs_f64() - at);
+            jump_resident = streamer.idle_since().map(|t| t.duration_since(t_start).as_secs_f64() - at);
         }
         if a.json {
             let j = serde_json::json!({
@@ -151,6 +162,7 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
             "pages_per_s": ls.pages_read as f64 / ls.read_seconds.max(1e-9),
             "loaded_after_s": filled_at, "damaged_pages": ls.damaged_pages, "disk_bytes": disk,
             "target_depth": last_snapshot.target_depth, "jump_loaded_after_s": jump_loaded,
+            "jump_resident_after_s": jump_resident,
             "peak_rss_bytes": svocast::util::mem::peak_rss_bytes(),
         });
         println!("{j}");

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Pages read per published step: small enough that the picture refines
 /// progressively, large enough that publishing is a small share of the work.
@@ -21,6 +21,8 @@ const PAGES_PER_STEP: usize = 32;
 struct Shared {
     pending: AtomicUsize,
     busy: AtomicBool,
+    /// When the loader last finished everything asked of it.
+    idle_at: Mutex<Option<Instant>>,
     stats: Mutex<LoadStats>,
     warnings: Mutex<Vec<SvoError>>,
 }
@@ -70,6 +72,12 @@ impl Streamer {
     /// Whether the loader has finished everything asked of it.
     pub fn idle(&self) -> bool {
         !self.shared.busy.load(Ordering::SeqCst)
+    }
+
+    /// When the loader last finished everything asked of it: what a renderer
+    /// that checks [`idle`](Self::idle) once a frame learns only a frame later.
+    pub fn idle_since(&self) -> Option<Instant> {
+        *self.shared.idle_at.lock().unwrap()
     }
 
     pub fn stats(&self) -> LoadStats {
@@ -137,6 +145,7 @@ fn run(mut store: Loader, rx: Receiver<Request>, shared: Arc<Shared>) -> Loader 
         let stuck = step.loaded == 0 && step.unloaded == 0;
         if step.pending == 0 || stuck {
             current = None;
+            *shared.idle_at.lock().unwrap() = Some(Instant::now());
             shared.busy.store(false, Ordering::SeqCst);
             if stuck && step.pending > 0 {
                 // Waiting for retired pages to be released by readers.
