@@ -105,8 +105,9 @@ fn damaged_pages_fail_a_full_load_and_stay_coarse_while_streaming() {
     let n = bytes.len();
     // A bit in page 1, which holds coarse subspaces every view loads.
     let nodes_start = svocast::store::file::SvoFile::open(&svo).unwrap().node_offset() as usize;
-    assert!(nodes_start + 16 * info["nodes"].as_u64().unwrap() as usize <= n);
-    bytes[nodes_start + 128 * 16 + 21] ^= 0x08;
+    let node_bytes = svocast::octree::NODE_BYTES as usize;
+    assert!(nodes_start + node_bytes * info["nodes"].as_u64().unwrap() as usize <= n);
+    bytes[nodes_start + 128 * node_bytes + 21] ^= 0x08;
     std::fs::write(&svo, &bytes).unwrap();
     let o =
         svocast(&["render", s(&svo), "-o", s(&d.path().join("x.png")), "--width", "32", "--height", "24"]);
@@ -160,4 +161,71 @@ fn page_sizes_must_be_powers_of_two() {
     // A usage error, judged as the flag is parsed, before the mesh is read.
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("power of two"));
+}
+
+/// `info`'s memory figures are what a full load holds and what the disk holds,
+/// and a file of an older version is refused with a message saying what to do.
+#[test]
+fn info_memory_figures_are_the_full_loads_and_old_files_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let svo = d.path().join("m.svo");
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "7", "--page-size", "128"]));
+    let info: serde_json::Value =
+        serde_json::from_str(ok(&svocast(&["info", s(&svo), "--json"])).lines().last().unwrap()).unwrap();
+    let (nodes, pages) = (info["nodes"].as_u64().unwrap(), info["pages"].as_u64().unwrap());
+    let (runtime, disk) = (info["runtime_bytes"].as_u64().unwrap(), info["disk_bytes"].as_u64().unwrap());
+    assert_eq!(disk, std::fs::metadata(&svo).unwrap().len());
+    assert_eq!(runtime, pages * 128 * svocast::octree::NODE_BYTES, "every page in a slot");
+    let per_node = info["bytes_per_node"].as_f64().unwrap();
+    assert!((per_node - runtime as f64 / nodes as f64).abs() < 1e-9, "{info}");
+    assert!((info["disk_bytes_per_node"].as_f64().unwrap() - disk as f64 / nodes as f64).abs() < 1e-9);
+    assert!(per_node <= 16.0, "{per_node} bytes per node");
+    // A full load through the page store holds exactly that.
+    let full = svocast::store::Loader::open_full(&svo).unwrap();
+    assert_eq!(full.resident_pages() as u64, pages);
+    assert_eq!(full.resident_bytes(), runtime);
+    drop(full);
+    // Version 2 (16-byte storage nodes) is refused, naming the cure.
+    let mut bytes = std::fs::read(&svo).unwrap();
+    bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+    std::fs::write(&svo, &bytes).unwrap();
+    for cmd in ["info", "render"] {
+        let o =
+            svocast(&[cmd, s(&svo), "-o", s(&d.path().join("v.png"))][..if cmd == "info" { 2 } else { 4 }]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("m.svo") && err.contains("unsupported file version 2") && err.contains("voxelize"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+/// `voxelize --lz4` stores the same pages compressed: a smaller file that
+/// renders the same picture, whole or streamed.
+#[test]
+fn lz4_pages_make_a_smaller_file_with_the_same_picture() {
+    let d = tempfile::tempdir().unwrap();
+    let (plain, packed) = (d.path().join("p.svo"), d.path().join("z.svo"));
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&plain), "--levels", "7", "--page-size", "256"]));
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&packed), "--levels", "7", "--page-size", "256", "--lz4"]));
+    let info = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(ok(&svocast(&["info", s(p), "--json"])).lines().last().unwrap()).unwrap()
+    };
+    let (a, b) = (info(&plain), info(&packed));
+    assert_eq!((a["codec"].as_str(), b["codec"].as_str()), (Some("none"), Some("lz4")));
+    assert_eq!(a["runtime_bytes"], b["runtime_bytes"]);
+    assert!(b["disk_bytes"].as_u64().unwrap() < a["disk_bytes"].as_u64().unwrap() * 3 / 4, "{a} {b}");
+    let render = |p: &Path, extra: &[&str]| {
+        let (idx, png) = (d.path().join("i.u32"), d.path().join("r.png"));
+        let mut args = vec!["render", s(p), "-o", s(&png), "--index-out", s(&idx)];
+        args.extend_from_slice(&["--width", "64", "--height", "48", "--stop-depth", "5"]);
+        args.extend_from_slice(extra);
+        ok(&svocast(&args));
+        read_u32s(&idx)
+    };
+    assert_eq!(render(&plain, &[]), render(&packed, &[]));
+    let streamed = ["--stream", "--frames", "2", "--until-loaded"];
+    assert_eq!(render(&plain, &streamed), render(&packed, &streamed));
 }

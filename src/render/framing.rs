@@ -14,8 +14,9 @@
 //! model on each side.
 
 use super::Camera;
+use crate::geom::child_planes;
 use crate::geom::RootCube;
-use crate::octree::{NodeStore, NIL, NOT_RESIDENT};
+use crate::octree::NodeStore;
 use glam::Vec3;
 
 /// Fraction of the picture's half-width and half-height the bounding box may
@@ -73,17 +74,21 @@ pub fn model_bounds<S: NodeStore + ?Sized>(store: &S) -> Bounds {
     // In voxel space, where the root is [−1, 1]³ and a node at depth d spans its
     // centre planes ± 2^−d.
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    let mut stack = vec![0u32];
-    while let Some(i) = stack.pop() {
-        let t = store.traversal(i);
-        let resident = t.children.iter().all(|&c| c != NOT_RESIDENT);
-        if t.depth as u32 >= limit || t.is_leaf() || !resident {
-            let (p, half) = (Vec3::from(t.planes), 0.5f32.powi(t.depth as i32));
+    // Each entry: node index, centre planes, depth (planes are derived, not stored).
+    let mut stack = vec![(0u32, [0.0f32; 3], 0u32)];
+    while let Some((i, planes, depth)) = stack.pop() {
+        let d = store.node(i);
+        if depth >= limit || d.is_leaf() || !store.children_resident(d.first_child) {
+            let (p, half) = (Vec3::from(planes), 0.5f32.powi(depth as i32));
             lo = lo.min(p - half);
             hi = hi.max(p + half);
             continue;
         }
-        stack.extend(t.children.iter().copied().filter(|&c| c != NIL));
+        stack.extend(
+            (0..8)
+                .filter(|&k| d.has_child(k))
+                .map(|k| (d.child(k), child_planes(planes, depth, k), depth + 1)),
+        );
     }
     if !(lo.is_finite() && hi.is_finite()) {
         return root.into();
@@ -205,7 +210,7 @@ mod tests {
         // The bunny is not a cube: its bounds are tighter than the root cube on two axes.
         let root: Bounds = tree.root.into();
         assert!((0..3).filter(|&k| b.max[k] - b.min[k] < 0.9 * (root.max[k] - root.min[k])).count() >= 1);
-        let empty = Octree { storage: vec![], traversal: vec![], nodes_per_level: vec![], ..tree };
+        let empty = Octree { nodes: vec![], attrs: vec![], nodes_per_level: vec![], ..tree };
         assert_eq!(model_bounds(&empty), root);
     }
 }
