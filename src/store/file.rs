@@ -22,7 +22,7 @@
 //! their 4-byte [`Attributes`], exactly as a page slot holds them at run time, so
 //! a loader reads a page into place, checks its CRC-32 and its descriptors, and
 //! builds nothing. Nodes are in the SubspaceLink layout (thesis 3.2.2, with
-//! sibling groups kept within a page, [`super::layout`]); a node's children
+//! sibling groups kept within a page, [`super::layout()`]); a node's children
 //! are consecutive, so the descriptor names only the first. With the codec
 //! `lz4` each page is compressed on its own (the CRC covers the stored bytes)
 //! and the page index gives each page's offset and length in the node
@@ -359,7 +359,7 @@ pub fn write(tree: &Octree, path: &Path, page_size: u32) -> Result<u64, SvoError
     write_with(tree, path, WriteOptions { page_size, codec: Codec::None }).map(|w| w.disk_bytes)
 }
 
-/// [`write`] with a choice of page codec.
+/// [`write()`] with a choice of page codec.
 pub fn write_with(tree: &Octree, path: &Path, opts: WriteOptions) -> Result<Written, SvoError> {
     let mut src = super::layout::tree_levels(tree);
     write_levels(&mut src, tree.root, tree.levels, &tree.nodes_per_level, path, opts)

@@ -4,7 +4,7 @@
 //! voxel space, where the root is [−1, 1]³ and each node splits at its centre
 //! planes. An explicit stack holds (node, depth, tin, tout, planes), the segment
 //! parameters where the ray enters and leaves the node and the node's centre
-//! planes, derived from its parent's at push ([`child_planes`]): nodes store
+//! planes, derived from its parent's at push ([`crate::geom::child_planes`]): nodes store
 //! only their children (thesis 3.1 notes the planes can be computed in the
 //! traversal), and as dyadic rationals the derived planes are exactly the
 //! cell's. For a node:
