@@ -100,6 +100,7 @@ pub fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    remove_temporaries_on_signals();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Voxelize(a) => voxelize_cmd(a),
@@ -118,6 +119,27 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP (Ctrl-C, `kill`, a closed terminal) the
+/// temporary files of the run (an `.svo` or PNG being written, the bake's
+/// per-level spill files) are removed, then the process dies of the signal as
+/// it would have without the handler, so that the shell sees exit 128 + signal
+/// (130, 143, 129) and a loop around the command stops on Ctrl-C. The handler
+/// is a thread fed by signal-hook's self-pipe, so the removal runs as ordinary
+/// code, not in signal context.
+fn remove_temporaries_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            svocast::util::temp::remove_all();
+            let _ = signal_hook::low_level::emulate_default_handler(sig);
+            std::process::exit(128 + sig);
+        }
+    });
 }
 
 /// `--levels` in range, checked before any loading.

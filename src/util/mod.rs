@@ -1,11 +1,13 @@
-//! Support code shared by the pipeline stages: Morton codes, atomic file output,
-//! PFM images, timing statistics.
+//! Support code shared by the pipeline stages: Morton codes, atomic file output
+//! and its temporary files, defensive input reading, PFM images, timing statistics.
 
 pub mod atomic;
+pub mod files;
 pub mod mem;
 pub mod morton;
 pub mod pfm;
 pub mod stats;
+pub mod temp;
 
 /// An error followed by its sources, "a: b: c", as one line for a message
 /// (the library's errors keep what caused them as `source()`, not in their text).
