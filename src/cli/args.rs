@@ -11,6 +11,12 @@ use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
 use svocast::traverse::Algo;
 use svocast::voxelize::MAX_LEVELS;
 
+/// Largest `--page-size`, in nodes: a page is written, read and paged in
+/// whole, with its storage (16 bytes a node) and traversal data (48 bytes a
+/// node) at once, so 2^20 nodes is already 64 MiB a page; a larger page would
+/// only make the streaming budget coarser, and 2^30 asked for a 16 GiB buffer.
+pub(crate) const MAX_PAGE_SIZE: u32 = 1 << 20;
+
 /// Largest picture side, in pixels.
 pub(crate) const MAX_SIDE: u32 = 16384;
 
@@ -151,7 +157,7 @@ pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
 
 /// `--page-size`: a power of two.
 pub(crate) fn parse_page_size(s: &str) -> Result<u32, String> {
-    let v = in_range(s, 1, 1 << 30, "must be a power of two from 1 to 2^30")?;
+    let v = in_range(s, 1, MAX_PAGE_SIZE as i64, "must be a power of two from 1 to 2^20 (1048576)")?;
     if v.is_power_of_two() {
         Ok(v)
     } else {
@@ -203,6 +209,20 @@ pub(crate) fn check_input(path: &Path, expected: &str) -> Result<()> {
     Ok(())
 }
 
+/// Refuses an output that is the input itself (by device and inode, so a
+/// symlink, a hard link or a `dir/../` detour is seen through): writing it
+/// would replace what is being read.
+pub(crate) fn check_output_not_input(input: &Path, output: &Path, flag: &str) -> Result<()> {
+    if svocast::util::files::same_file(input, output) {
+        bail!(
+            "{flag} {} is the input {} itself; writing it would replace the input (name another file)",
+            output.display(),
+            input.display()
+        );
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -229,6 +249,10 @@ mod tests {
         assert_eq!(parse_threads("0").unwrap(), 0);
         assert_eq!(parse_page_size("4096").unwrap(), 4096);
         assert!(parse_page_size("1000").unwrap_err().contains("power of two"));
+        assert_eq!(parse_page_size("1048576").unwrap(), MAX_PAGE_SIZE);
+        for huge in ["1073741824", "2147483648", "2097152"] {
+            assert!(parse_page_size(huge).unwrap_err().contains("2^20 (1048576)"), "{huge}");
+        }
         assert!(parse_page_size("-4").unwrap_err().contains("power of two"));
         assert!(parse_megabytes("-5").unwrap_err().contains("positive"));
         assert!(parse_megabytes("0").unwrap_err().contains("positive"));

@@ -10,7 +10,7 @@ mod stream;
 mod view;
 
 use anyhow::{bail, Result};
-use args::{check_input, parse_levels, parse_page_size};
+use args::{check_input, check_output_not_input, parse_levels, parse_page_size};
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -293,6 +293,10 @@ pub(crate) fn load_input(
 
 fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
+    check_output_not_input(&a.mesh, &a.output, "-o")?;
+    // The bake's per-level spill files beside the output are removed with the
+    // output's temporary file if a signal ends the run.
+    svocast::util::temp::watch_beside(&a.output);
     let t_load = Instant::now();
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();

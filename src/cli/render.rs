@@ -1,8 +1,8 @@
 //! `svocast render`: trace frames, shade, write the PNG and the raw targets.
 
 use super::args::{
-    algo_parser, check_input, parse_count, parse_levels, parse_megabytes, parse_positive, parse_side,
-    parse_threads, parse_vec3, show, CameraArgs,
+    algo_parser, check_input, check_output_not_input, parse_count, parse_levels, parse_megabytes,
+    parse_positive, parse_side, parse_threads, parse_vec3, show, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
@@ -139,6 +139,12 @@ enum Source {
 pub(crate) fn check(a: &RenderArgs) -> Result<()> {
     if let Some(p) = &a.input {
         check_input(p, INPUT)?;
+        check_output_not_input(p, &a.output, "-o")?;
+        for (flag, out) in [("--depth-out", &a.depth_out), ("--index-out", &a.index_out)] {
+            if let Some(out) = out {
+                check_output_not_input(p, out, flag)?;
+            }
+        }
     }
     ImageFormat::from_path(&a.output)?;
     a.camera.check()

@@ -2,6 +2,10 @@
 //! `map_Kd` textures (through tobj and image), and PLY files, ASCII or binary,
 //! optionally gzip-compressed (through ply-rs-bw). Every input is validated: a
 //! mesh that could not be voxelized is an error naming the file and the problem.
+//! Only regular files are read (a device or FIFO named as a mesh, material
+//! library or texture is refused without reading it), material libraries and
+//! textures under a size cap, and memory follows what a file's data holds,
+//! not what its header claims.
 
 mod error;
 mod obj;
@@ -9,7 +13,8 @@ mod ply;
 mod texture;
 
 pub use error::MeshError;
-pub use texture::Texture;
+pub use obj::MTL_LIMIT;
+pub use texture::{Texture, TEXTURE_FILE_LIMIT};
 
 use glam::{Vec2, Vec3};
 use std::path::Path;

@@ -7,6 +7,7 @@
 //! Windows paths in `mtllib`/`map_Kd`, and malformed `Kd` lines that would make
 //! tobj panic.
 use super::{Material, Mesh, MeshError, Texture, DEFAULT_COLOR};
+use crate::util::files::read_regular;
 use glam::{Vec2, Vec3};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -17,6 +18,9 @@ use std::sync::Arc;
 /// material at all, so a bare `newmtl` does not change how a model looks.
 const DEFAULT_DIFFUSE: [f32; 3] =
     [DEFAULT_COLOR[0] as f32 / 255.0, DEFAULT_COLOR[1] as f32 / 255.0, DEFAULT_COLOR[2] as f32 / 255.0];
+
+/// Largest material library read: real ones are kilobytes.
+pub const MTL_LIMIT: u64 = 64 << 20;
 
 /// Loads an OBJ file, printing warnings (missing MTL or textures) to stderr.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
@@ -30,7 +34,9 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
 
 /// Like [`load`], but collects the warnings instead of printing them.
 pub(crate) fn load_with_warnings(path: &Path, warnings: &mut Vec<String>) -> Result<Mesh, MeshError> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::caused_by(path, "cannot read file", e))?;
+    // Only a regular file: a device or FIFO named as the mesh would be read forever.
+    let bytes =
+        read_regular(path, u64::MAX).map_err(|e| MeshError::caused_by(path, "cannot read file", e))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         MeshError::new(
             path,
@@ -63,7 +69,13 @@ pub(crate) fn parse(path: &Path, text: &str, warnings: &mut Vec<String>) -> Resu
             lib_warnings.borrow_mut().push(warning);
             None
         };
-        let loaded = match std::fs::read_to_string(&full) {
+        // A material library is a small text file: a device (`mtllib /dev/zero`),
+        // a FIFO or anything over the cap is refused instead of read for ever.
+        let text = read_regular(&full, MTL_LIMIT).and_then(|b| {
+            String::from_utf8(b)
+                .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+        });
+        let loaded = match text {
             Ok(mtl_text) => {
                 let (clean, notes) = sanitize_mtl(&mtl_text);
                 for n in notes {

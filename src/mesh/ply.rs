@@ -5,14 +5,14 @@
 //! ply-rs's `DefaultElement`, which builds a hash map per element and is several
 //! times slower on million-face scans.
 use super::{Mesh, MeshError};
+use crate::util::files::open_regular;
 use flate2::read::GzDecoder;
 use glam::{Vec2, Vec3};
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{
-    BeginList, ElementDef, Property, PropertyAccess, PropertyAccessResult, PropertyType, ScalarType,
+    BeginList, ElementDef, Encoding, Property, PropertyAccess, PropertyAccessResult, PropertyType, ScalarType,
 };
 use std::cell::RefCell;
-use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::rc::Rc;
@@ -165,7 +165,8 @@ impl<R: Read> Read for Tracked<R> {
 
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     let err = |msg: String| MeshError::new(path, msg);
-    let file = File::open(path).map_err(|e| MeshError::caused_by(path, "cannot open file", e))?;
+    // Only a regular file: a device or FIFO named as the mesh would be read for ever.
+    let (file, _) = open_regular(path).map_err(|e| MeshError::caused_by(path, "cannot open file", e))?;
     let mut raw = BufReader::new(file);
     let magic = raw.fill_buf().map_err(|e| MeshError::caused_by(path, "cannot read file", e))?;
     let gz_error = Rc::new(RefCell::new(None));
@@ -209,9 +210,11 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
             "vertex" => Parser::<Vertex>::new()
                 .read_payload_for_element(&mut reader, def, &header)
                 .map(|v| vertices = Some(v)),
-            "face" => Parser::<Face>::new()
-                .read_payload_for_element(&mut reader, def, &header)
-                .map(|f| faces = Some(f)),
+            "face" => {
+                let read = read_faces(reader.get_mut(), def, header.encoding);
+                faces = Some(read.map_err(|e| gz_corrupt().unwrap_or(e.into_mesh_error(path)))?);
+                Ok(())
+            }
             _ => Parser::<Skip>::new().read_payload_for_element(&mut reader, def, &header).map(drop),
         };
         read.map_err(|e| parse_err(&format!("invalid PLY data in element '{name}'"), e))?;
@@ -248,32 +251,104 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     if has_uv {
         mesh.texcoords = vertices.iter().map(|v| Vec2::from(v.uv)).collect();
     }
-    mesh.triangles.reserve(faces.len());
-    let mut skipped = 0usize;
-    let mut poly = Vec::new();
-    for (f, face) in faces.iter().enumerate() {
-        poly.clear();
-        for i in face.indices() {
-            if i < 0 {
-                return Err(err(format!("face {f} has a negative vertex index ({i})")));
-            }
-            if i as u64 >= n as u64 {
-                return Err(err(format!("face {f} refers to vertex {i}, but the file has {n} vertices")));
-            }
-            poly.push(i as u32);
-        }
-        if poly.len() < 3 {
-            skipped += 1;
-            continue;
-        }
-        for k in 1..poly.len() - 1 {
-            mesh.triangles.push([poly[0], poly[k], poly[k + 1]]);
-        }
+    if let Some((f, i)) = faces.largest.filter(|&(_, i)| i >= n as u64) {
+        return Err(err(format!("face {f} refers to vertex {i}, but the file has {n} vertices")));
     }
+    mesh.triangles = faces.triangles;
+    let skipped = faces.skipped;
     if skipped > 0 {
         eprintln!("warning: {}: skipped {skipped} face(s) with fewer than 3 vertices", path.display());
     }
     Ok(mesh)
+}
+
+/// The face element, read as triangles.
+struct Faces {
+    triangles: Vec<[u32; 3]>,
+    /// Faces of fewer than 3 vertices, left out.
+    skipped: usize,
+    /// The largest vertex index of any face, and the first face that has it
+    /// (checked against the vertex count once both elements are read).
+    largest: Option<(usize, u64)>,
+}
+
+/// Why the face element could not be read.
+enum FaceError {
+    /// Face `face` has a negative vertex index.
+    Negative { face: usize, index: i64 },
+    /// The data ended after `read` of the header's `count` faces.
+    Ended { read: usize, count: usize },
+    /// Face `face` could not be parsed.
+    Parse { face: usize, source: ply_rs_bw::parser::ParseError },
+}
+
+impl FaceError {
+    fn into_mesh_error(self, path: &Path) -> MeshError {
+        match self {
+            FaceError::Negative { face, index } => {
+                MeshError::new(path, format!("face {face} has a negative vertex index ({index})"))
+            }
+            FaceError::Ended { read, count } => MeshError::new(
+                path,
+                format!("invalid PLY data in element 'face': end of file after {read} of the header's {count} faces"),
+            ),
+            FaceError::Parse { face, source } => {
+                MeshError::caused_by(path, format!("invalid PLY data in element 'face' (face {face})"), source)
+            }
+        }
+    }
+}
+
+/// Reads the face element one face at a time, straight into triangles, so
+/// that memory follows what the data holds rather than what the header
+/// claims: ply-rs's element vector keeps 48 bytes for every face, even an
+/// empty one, and a header claiming 2^32 faces over a gzip stream of zeros
+/// asked for hundreds of gigabytes.
+fn read_faces<R: BufRead>(reader: &mut R, def: &ElementDef, encoding: Encoding) -> Result<Faces, FaceError> {
+    let parser = Parser::<Face>::new();
+    let mut out = Faces { triangles: Vec::new(), skipped: 0, largest: None };
+    let mut line = String::new();
+    let mut poly = Vec::new();
+    let ended = |read| FaceError::Ended { read, count: def.count };
+    for f in 0..def.count {
+        let face = match encoding {
+            Encoding::Ascii => {
+                line.clear();
+                match reader.read_line(&mut line) {
+                    Ok(0) => return Err(ended(f)),
+                    Ok(_) => parser.read_ascii_element(&line, def),
+                    Err(e) => Err(e.into()),
+                }
+            }
+            Encoding::BinaryLittleEndian => parser.read_little_endian_element(reader, def),
+            Encoding::BinaryBigEndian => parser.read_big_endian_element(reader, def),
+        };
+        let face = match face {
+            Ok(face) => face,
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Err(ended(f)),
+            Err(source) => return Err(FaceError::Parse { face: f, source }),
+        };
+        poly.clear();
+        for i in face.indices() {
+            if i < 0 {
+                return Err(FaceError::Negative { face: f, index: i });
+            }
+            if out.largest.is_none_or(|(_, m)| i as u64 > m) {
+                out.largest = Some((f, i as u64));
+            }
+            // An index past u32 is past any vertex count this loader takes;
+            // reported with the count above.
+            poly.push(i.min(u32::MAX as i64) as u32);
+        }
+        if poly.len() < 3 {
+            out.skipped += 1;
+            continue;
+        }
+        for k in 1..poly.len() - 1 {
+            out.triangles.push([poly[0], poly[k], poly[k + 1]]);
+        }
+    }
+    Ok(out)
 }
 
 /// The face element must carry its vertex list as integers; anything else would

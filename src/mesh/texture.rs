@@ -1,7 +1,11 @@
 //! Diffuse textures: decoded once to RGB8, sampled nearest-texel.
 use super::MeshError;
+use crate::util::files::{human_bytes, open_regular};
 use glam::Vec2;
 use std::path::Path;
+
+/// Largest texture file read.
+pub const TEXTURE_FILE_LIMIT: u64 = 256 << 20;
 
 /// An RGB texture, rows stored top to bottom as image files store them.
 #[derive(Clone, Debug)]
@@ -23,8 +27,21 @@ impl Texture {
     /// Reads and decodes an image file (PNG or JPEG, detected from its content so
     /// a misnamed file still works).
     pub fn load(path: &Path) -> Result<Texture, MeshError> {
-        let reader = image::ImageReader::open(path)
-            .map_err(|e| MeshError::caused_by(path, "cannot open texture", e))?
+        // Only a regular file of at most TEXTURE_FILE_LIMIT bytes: a device
+        // named as a texture would be read for ever. (Decoding is bounded by
+        // the image crate's own allocation limit.)
+        let (file, len) =
+            open_regular(path).map_err(|e| MeshError::caused_by(path, "cannot open texture", e))?;
+        if len > TEXTURE_FILE_LIMIT {
+            return Err(MeshError::new(
+                path,
+                format!(
+                    "texture file is {len} bytes, larger than the limit of {}",
+                    human_bytes(TEXTURE_FILE_LIMIT)
+                ),
+            ));
+        }
+        let reader = image::ImageReader::new(std::io::BufReader::new(file))
             .with_guessed_format()
             .map_err(|e| MeshError::caused_by(path, "cannot read texture", e))?;
         let image = reader.decode().map_err(|e| MeshError::caused_by(path, "cannot decode texture", e))?;

@@ -77,8 +77,10 @@ mod tests {
     use super::*;
 
     fn names(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> =
-            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into())
+            .collect();
         v.sort();
         v
     }
@@ -129,7 +131,8 @@ mod tests {
         let file = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
         let tmp_path = dir.path().join(".out.png.full.tmp");
         std::os::unix::fs::symlink("/dev/full", &tmp_path).unwrap();
-        let mut f = AtomicFile { writer: BufWriter::new(file), tmp: TempPath::adopt(tmp_path.clone()), target };
+        let mut f =
+            AtomicFile { writer: BufWriter::new(file), tmp: TempPath::adopt(tmp_path.clone()), target };
         f.write_all(&[1u8; 1000]).unwrap(); // buffered
         let e = f.commit().unwrap_err();
         assert_eq!(e.raw_os_error(), Some(28), "ENOSPC: {e}");

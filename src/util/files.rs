@@ -48,7 +48,10 @@ pub fn open_regular(path: &Path) -> io::Result<(File, u64)> {
     let file = opts.open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {
-        return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("{}, not a regular file", kind(&meta))));
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{}, not a regular file", kind(&meta)),
+        ));
     }
     Ok((file, meta.len()))
 }

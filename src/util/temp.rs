@@ -21,6 +21,9 @@ use std::sync::Mutex;
 
 /// Temporary files of this process that exist now.
 static REGISTRY: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Targets whose temporary files of this process, however they were created,
+/// [`remove_all`] also removes (see [`watch_beside`]).
+static WATCHED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// Set by [`remove_all`]: the process is ending, no new temporary file may outlive it.
 static ENDING: AtomicBool = AtomicBool::new(false);
 
@@ -35,9 +38,22 @@ fn registry() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 pub fn remove_all() -> usize {
     let mut reg = registry();
     ENDING.store(true, Ordering::SeqCst);
-    let n = reg.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
+    let mut n = reg.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
     reg.clear();
+    let me = std::process::id();
+    for target in WATCHED.lock().unwrap_or_else(|e| e.into_inner()).iter() {
+        n += remove_temps_of(target, |pid| pid == me);
+    }
     n
+}
+
+/// Makes [`remove_all`] also remove this process's temporary files of
+/// `target` that are named as this module names them but were created by
+/// other code (the bake's per-level spill files, `.{target}.level{d}.{pid}.tmp`),
+/// and removes those of dead processes now.
+pub fn watch_beside(target: &Path) {
+    remove_stale_of(target);
+    WATCHED.lock().unwrap_or_else(|e| e.into_inner()).push(target.to_path_buf());
 }
 
 /// A temporary file's path; dropping it removes the file.
@@ -56,11 +72,8 @@ impl TempPath {
         let name = target
             .file_name()
             .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "output path has no file name"))?;
-        let dir = match target.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        remove_stale(dir, name);
+        let dir = dir_of(target);
+        remove_stale_of(target);
         let pid = std::process::id();
         let mut last = None;
         // A clash with an existing name (chance 2⁻⁶⁴, or a name planted on
@@ -156,7 +169,7 @@ fn random() -> u64 {
 fn temp_pid(file: &str, target_name: &str) -> Option<u32> {
     let rest = file.strip_prefix('.')?.strip_prefix(target_name)?.strip_prefix('.')?.strip_suffix(".tmp")?;
     let mut parts: Vec<&str> = rest.split('.').collect();
-    if parts.first().is_some_and(|t| t.strip_prefix("level").is_some_and(|d| all_digits(d))) {
+    if parts.first().is_some_and(|t| t.strip_prefix("level").is_some_and(all_digits)) {
         parts.remove(0);
     }
     let pid = match parts[..] {
@@ -182,26 +195,40 @@ fn process_exists(pid: u32) -> Option<bool> {
     Some(Path::new("/proc").join(pid.to_string()).exists())
 }
 
-/// Removes the temporary files of `target_name` in `dir` whose process is
-/// gone: what a run killed without cleaning up left behind. Best effort: a
-/// file that cannot be removed (another user's) stays.
-fn remove_stale(dir: &Path, target_name: &std::ffi::OsStr) {
-    let (Some(name), Ok(entries)) = (target_name.to_str(), std::fs::read_dir(dir)) else {
-        return;
-    };
+/// Removes the temporary files of `target` whose process is gone: what a run
+/// killed without cleaning up left behind.
+fn remove_stale_of(target: &Path) {
     let me = std::process::id();
+    remove_temps_of(target, |pid| pid != me && process_exists(pid) == Some(false));
+}
+
+/// Removes the temporary files beside `target` (regular files only, a symlink
+/// is not followed) whose process id satisfies `which`; returns how many.
+/// Best effort: a file that cannot be removed (another user's) stays.
+fn remove_temps_of(target: &Path, which: impl Fn(u32) -> bool) -> usize {
+    let (Some(name), Ok(entries)) =
+        (target.file_name().and_then(|n| n.to_str()), std::fs::read_dir(dir_of(target)))
+    else {
+        return 0;
+    };
+    let mut n = 0;
     for e in entries.flatten() {
         let file = e.file_name();
         let Some(pid) = file.to_str().and_then(|f| temp_pid(f, name)) else {
             continue;
         };
-        // Only a regular file (not followed if a symlink), of a dead process.
-        if pid != me
-            && process_exists(pid) == Some(false)
-            && e.file_type().is_ok_and(|t| t.is_file())
-        {
-            let _ = std::fs::remove_file(e.path());
+        if which(pid) && e.file_type().is_ok_and(|t| t.is_file()) && std::fs::remove_file(e.path()).is_ok() {
+            n += 1;
         }
+    }
+    n
+}
+
+/// The directory `target` is in (`.` for a bare file name).
+fn dir_of(target: &Path) -> &Path {
+    match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     }
 }
 
@@ -281,6 +308,24 @@ mod tests {
         }
         assert!(dir.path().join(format!(".m.svo.level2.{dead}.tmp")).is_dir());
         drop(t);
+    }
+
+    #[test]
+    fn watched_targets_lose_temporary_files_made_by_other_code() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("w.svo");
+        let (me, dead) = (std::process::id(), dead_pid());
+        let mine = dir.path().join(format!(".w.svo.level9.{me}.tmp"));
+        let stale = dir.path().join(format!(".w.svo.level9.{dead}.tmp"));
+        std::fs::write(&mine, b"spill").unwrap();
+        std::fs::write(&stale, b"spill").unwrap();
+        watch_beside(&target);
+        assert!(mine.exists() && !stale.exists(), "a dead process's spill file goes at once");
+        // What remove_all does for a watched target (remove_all itself would
+        // stop every other test in this process from making temporary files).
+        assert_eq!(remove_temps_of(&target, |pid| pid == me), 1);
+        assert!(!mine.exists());
+        WATCHED.lock().unwrap().retain(|t| *t != target);
     }
 
     #[cfg(unix)]
