@@ -325,3 +325,82 @@ fn a_signal_during_voxelize_removes_its_temporary_files() {
         assert_eq!(names(d.path()), Vec::<String>::new(), "SIG{sig}: no temporary or spill file left");
     }
 }
+
+/// The bundled bunny with every vertex `v * scale + offset`, as an OBJ.
+fn moved_bunny(dir: &Path, name: &str, scale: f64, offset: f64) -> PathBuf {
+    let text = std::fs::read_to_string(common::bunny()).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        match line.strip_prefix("v ") {
+            Some(v) => {
+                let c: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                out += &format!(
+                    "v {:e} {:e} {:e}\n",
+                    c[0] * scale + offset,
+                    c[1] * scale + offset,
+                    c[2] * scale + offset
+                );
+            }
+            None => out += &format!("{line}\n"),
+        }
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+fn render_pixels(input: &Path, out: &Path) -> (Vec<[u8; 3]>, String) {
+    let o = svocast(&["render", s(input), "-o", s(out), "--levels", "7", "--width", "96", "--height", "72"]);
+    let err = succeeds(&o);
+    (image::open(out).unwrap().to_rgb8().pixels().map(|p| p.0).collect(), err)
+}
+
+// Rows 15 and 16: the bunny scaled by 1e-15 lost its face normals (flat
+// picture) and, like 1e-30 and 1e30, was refused with "the camera is
+// degenerate" though no --eye was given; a model spanning ±1e38 has no
+// default camera within f32, and now says so.
+#[test]
+fn tiny_and_huge_models_render_as_the_bunny_does_with_a_true_message_past_f32() {
+    let d = tempfile::tempdir().unwrap();
+    let (want, _) = render_pixels(&common::bunny(), &d.path().join("b.png"));
+    for scale in [1e-15, 1e-30, 1e30] {
+        let obj = moved_bunny(d.path(), &format!("s{scale:e}.obj"), scale, 0.0);
+        let (got, _) = render_pixels(&obj, &d.path().join(format!("s{scale:e}.png")));
+        let same = want
+            .iter()
+            .zip(&got)
+            .filter(|(a, b)| a.iter().zip(b.iter()).all(|(x, y)| x.abs_diff(*y) <= 8))
+            .count();
+        assert!(
+            same * 100 >= want.len() * 98,
+            "scale {scale}: {same} of {} pixels as the bunny's",
+            want.len()
+        );
+    }
+    let big = 1e38;
+    let mut huge = String::new();
+    for i in 0..8 {
+        let c = |b: usize| if i & b != 0 { big } else { -big };
+        huge += &format!("v {:e} {:e} {:e}\n", c(4), c(2), c(1));
+    }
+    huge += "f 1 2 4\nf 1 4 3\nf 5 7 8\nf 5 8 6\nf 1 5 6\nf 1 6 2\n";
+    let obj = d.path().join("huge.obj");
+    std::fs::write(&obj, huge).unwrap();
+    let o = svocast(&["render", s(&obj), "-o", s(&d.path().join("h.png")), "--levels", "4"]);
+    let e = fails_with(&o, "too large for f32 to place a camera");
+    assert!(!e.contains("same point"), "{e}");
+}
+
+// Row 14: the bunny moved by 1e7 rendered in slabs without a word.
+#[test]
+fn coordinates_f32_holds_coarsely_are_warned_about() {
+    let d = tempfile::tempdir().unwrap();
+    let far = moved_bunny(d.path(), "far.obj", 1.0, 1e7);
+    let svo = d.path().join("far.svo");
+    let e = succeeds(&svocast(&["voxelize", s(&far), "-o", s(&svo), "--levels", "7"]));
+    assert!(e.contains("warning: ") && e.contains("far.obj") && e.contains("shows in slabs"), "{e}");
+    let (_, e) = render_pixels(&far, &d.path().join("far.png"));
+    assert!(e.contains("shows in slabs"), "{e}");
+    let (_, e) = render_pixels(&common::bunny(), &d.path().join("b.png"));
+    assert!(!e.contains("warning"), "{e}");
+}

@@ -60,6 +60,15 @@ impl CameraArgs {
         let fit = Camera::fit(&model_bounds(store), self.up, self.fov, width, height);
         let target = self.target.unwrap_or(fit.target);
         let eye = self.eye.unwrap_or(target + (fit.eye - fit.target));
+        if !eye.is_finite() {
+            let b = model_bounds(store);
+            bail!(
+                "the model spans {} to {}: too large for f32 to place a camera far enough away to see it \
+                 whole; give --eye (and --target)",
+                show(b.min),
+                show(b.max)
+            );
+        }
         let what =
             if self.target.is_some() { "--target" } else { "the model's centre (the default --target)" };
         degenerate(eye, target, self.up, what)?;
@@ -69,14 +78,16 @@ impl CameraArgs {
 
 /// Refuses a camera without a view direction or with `up` along it.
 fn degenerate(eye: Vec3, target: Vec3, up: Vec3, target_is: &str) -> Result<()> {
+    // Relative to the points' magnitude only, so that a model at 1e-15 (or
+    // 1e30) is not taken for one point.
     let f = target - eye;
-    if f.length() <= f32::EPSILON * eye.abs().max_element().max(1.0) {
+    if f.abs().max_element() <= f32::EPSILON * eye.abs().max_element().max(target.abs().max_element()) {
         bail!(
             "--eye {} is the same point as {target_is}, so the camera has no direction to look in",
             show(eye)
         );
     }
-    if f.normalize().cross(up.normalize()).length() < 1e-6 {
+    if svocast::geom::unit(f).cross(svocast::geom::unit(up)).length() < 1e-6 {
         bail!(
             "--up {} is parallel to the view direction (--eye {} to {}), so nothing says which way is up; give another --up",
             show(up),

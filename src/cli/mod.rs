@@ -193,6 +193,14 @@ pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
     }
 }
 
+/// Says so on stderr when f32 holds the mesh's vertices more coarsely than
+/// the leaves at `levels` (see [`Mesh::precision_warning`]).
+fn warn_precision(mesh: &Mesh, levels: u32) {
+    if let Some(w) = mesh.precision_warning(levels) {
+        eprintln!("warning: {w}");
+    }
+}
+
 /// A progress bar on stderr for the voxelizer, hidden when `quiet`.
 fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
     if quiet {
@@ -214,6 +222,7 @@ fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
 
 /// Voxelizes a mesh in memory, reporting time and node counts on stderr.
 pub(crate) fn voxelize_mesh(mesh: &Mesh, levels: u32, method: Method, quiet: bool) -> Result<(Octree, f64)> {
+    warn_precision(mesh, levels);
     let t = Instant::now();
     let (bar, progress) = progress_bar(quiet);
     let tree = Octree::from_mesh(mesh, &voxelize::Options { levels, method, progress });
@@ -301,6 +310,7 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();
     eprintln!("loaded {} ({}) in {load_s:.2} s", a.mesh.display(), plural(mesh.triangles.len(), "triangle"));
+    warn_precision(&mesh, a.levels);
     // Straight to the file, a spatial chunk at a time: the hierarchy is never
     // held in memory whole.
     let t_build = Instant::now();

@@ -42,6 +42,36 @@ impl RootCube {
     }
 }
 
+/// `v` scaled to unit length whatever its magnitude: where its squared length
+/// would underflow (a model at 1e-20) or overflow (at 1e20) f32, `v` is first
+/// divided by its largest component. Like [`Vec3::normalize`] otherwise, so
+/// ordinary vectors give the same bits; NaN for a zero or non-finite `v`.
+pub fn unit(v: Vec3) -> Vec3 {
+    if v.length_squared().is_normal() {
+        return v.normalize();
+    }
+    (v / v.abs().max_element()).normalize()
+}
+
+/// [`unit`], or zero for a zero (or non-finite) `v`.
+pub fn unit_or_zero(v: Vec3) -> Vec3 {
+    let u = unit(v);
+    if u.is_finite() {
+        u
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// The length of `v` without underflow or overflow on the way (see [`unit`]).
+pub fn length(v: Vec3) -> f32 {
+    let m = v.abs().max_element();
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * (v / m).length()
+}
+
 /// Centre planes of cell `c` at `depth`, in voxel space ([−1, 1]³ root).
 pub fn cell_planes(depth: u32, c: [u32; 3]) -> [f32; 3] {
     let scale = (0.5f32).powi(depth as i32);
@@ -75,6 +105,22 @@ pub fn octant_below(parent_depth: u32, depth: u32, cell: [u32; 3]) -> usize {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn unit_and_length_hold_at_any_scale() {
+        use glam::Vec3;
+        let v = Vec3::new(3.0, 4.0, 12.0);
+        assert_eq!(super::unit(v), v.normalize(), "ordinary vectors: the same bits");
+        for s in [1e-30f32, 1e-20, 1e-15, 1.0, 1e20, 1e30] {
+            let u = super::unit(v * s);
+            assert!((u - Vec3::new(3.0, 4.0, 12.0) / 13.0).length() < 1e-6, "{s}: {u}");
+            let l = super::length(v * s);
+            assert!((l / (13.0 * s) - 1.0).abs() < 1e-6, "{s}: {l}");
+        }
+        assert!(super::unit(Vec3::ZERO).is_nan());
+        assert_eq!(super::unit_or_zero(Vec3::ZERO), Vec3::ZERO);
+        assert_eq!(super::unit_or_zero(Vec3::new(1e-30, 0.0, 0.0) * 1e-10), Vec3::X);
+    }
+
     use super::*;
 
     #[test]

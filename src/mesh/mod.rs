@@ -131,6 +131,30 @@ impl Mesh {
         (lo, hi)
     }
 
+    /// A warning when f32 cannot hold this mesh's vertices finely enough for
+    /// `levels`: far from the origin (the bunny moved by 1e7) the step between
+    /// neighbouring f32 values is larger than a leaf voxel, so the vertices
+    /// were already snapped to a coarse grid when they were read and the model
+    /// shows in slabs. `None` when every vertex is held to within half a leaf.
+    pub fn precision_warning(&self, levels: u32) -> Option<String> {
+        let (lo, hi) = self.bounds();
+        let far = lo.abs().max(hi.abs()).max_element();
+        let extent = (hi - lo).max_element();
+        // The spacing of f32 values at `far` (an upper bound within its binade).
+        let step = far * f32::EPSILON;
+        let leaf = extent * 0.5f32.powi(levels as i32);
+        let coarse = step.is_finite() && leaf.is_finite() && step > 0.5 * leaf;
+        if !coarse {
+            return None;
+        }
+        Some(format!(
+            "{}: vertices lie up to {far:e} from the origin, where f32 holds coordinates only to steps of \
+             {step:.3e}, coarser than the {leaf:.3e} leaf voxels at {levels} levels: the model shows in slabs; \
+             move it near the origin (or voxelize fewer levels)",
+            self.source
+        ))
+    }
+
     /// Whether any triangle's colour varies across its surface (a texture or
     /// vertex colours); flat-coloured meshes skip per-sample colour lookups.
     pub fn has_varying_color(&self) -> bool {
@@ -164,9 +188,52 @@ impl Mesh {
     }
 
     /// The geometric (face) normal of triangle `tri`, unit length, or zero for a
-    /// degenerate triangle.
+    /// degenerate triangle. Scale-free: the cross product of edges of 1e-16
+    /// underflows f32 (of 1e20, overflows), so there the edges are made unit
+    /// first; ordinary triangles give the same bits as the plain formula.
     pub fn face_normal(&self, tri: usize) -> Vec3 {
         let [a, b, c] = self.triangles[tri].map(|i| self.positions[i as usize]);
-        (b - a).cross(c - a).normalize_or_zero()
+        let n = (b - a).cross(c - a);
+        if n.length_squared().is_normal() {
+            return n.normalize();
+        }
+        crate::geom::unit_or_zero(crate::geom::unit_or_zero(b - a).cross(crate::geom::unit_or_zero(c - a)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn triangle(scale: f32, offset: f32) -> Mesh {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)].map(|v| v * scale + Vec3::splat(offset));
+        Mesh {
+            positions: p.to_vec(),
+            triangles: vec![[0, 1, 2]],
+            source: "t.obj".into(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn face_normals_do_not_depend_on_scale() {
+        assert_eq!(triangle(1.0, 0.0).face_normal(0), Vec3::Z);
+        for s in [1e-15f32, 1e-20, 1e-30, 1e20, 1e30] {
+            let n = triangle(s, 0.0).face_normal(0);
+            assert!((n - Vec3::Z).length() < 1e-6, "scale {s}: {n}");
+        }
+        let flat = Mesh { positions: vec![Vec3::ONE; 3], triangles: vec![[0, 1, 2]], ..Default::default() };
+        assert_eq!(flat.face_normal(0), Vec3::ZERO, "a degenerate triangle has none");
+    }
+
+    #[test]
+    fn coordinates_too_far_out_for_f32_are_warned_about() {
+        assert_eq!(triangle(1.0, 0.0).precision_warning(21), None);
+        assert_eq!(triangle(1e-30, 0.0).precision_warning(12), None, "small is not imprecise");
+        assert_eq!(triangle(10.0, 1e3).precision_warning(9), None);
+        let w = triangle(10.0, 1e7).precision_warning(9).expect("a warning");
+        assert!(w.starts_with("t.obj: ") && w.contains("shows in slabs") && w.contains("9 levels"), "{w}");
+        // The same mesh is fine at few enough levels.
+        assert_eq!(triangle(10.0, 1e7).precision_warning(2), None);
     }
 }

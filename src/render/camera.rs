@@ -29,8 +29,9 @@ pub struct Camera {
 
 impl Camera {
     pub fn new(eye: Vec3, target: Vec3, up: Vec3, fov_deg: f32, width: u32, height: u32) -> Camera {
-        let forward = (target - eye).normalize();
-        let right = forward.cross(up).normalize();
+        // Scale-free: a model at 1e-30 or 1e30 still has a view direction.
+        let forward = crate::geom::unit(target - eye);
+        let right = crate::geom::unit(forward.cross(up));
         let true_up = right.cross(forward);
         let tan_half = (fov_deg * std::f32::consts::PI / 360.0).tan();
         Camera {

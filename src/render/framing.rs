@@ -121,7 +121,7 @@ impl Camera {
         // A corner at q from the centre, seen from distance d, is at depth
         // d + q·forward and lateral offsets q·r, q·u: inside the margin when
         // |q·r| ≤ tan_h·depth and |q·u| ≤ tan_v·depth.
-        let near = 1e-3 * (bounds.max - bounds.min).length();
+        let near = 1e-3 * crate::geom::length(bounds.max - bounds.min);
         let d = bounds.corners().iter().fold(0.0f32, |d, &p| {
             let q = p - c;
             let z = q.dot(forward);
