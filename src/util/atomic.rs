@@ -20,11 +20,22 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Starts writing `target`; refuses a target that is a directory before
-    /// creating anything.
+    /// Starts writing `target`; refuses a target that is a directory, or that
+    /// exists as anything but a regular file (a device such as `/dev/null`,
+    /// which the rename would replace, a FIFO, a socket), before creating
+    /// anything.
     pub fn create(target: &Path) -> io::Result<Self> {
-        if target.is_dir() {
-            return Err(io::Error::new(io::ErrorKind::IsADirectory, "the output is a directory"));
+        if let Ok(meta) = std::fs::metadata(target) {
+            if meta.is_dir() {
+                return Err(io::Error::new(io::ErrorKind::IsADirectory, "the output is a directory"));
+            }
+            if !meta.is_file() {
+                let what = super::files::kind(&meta);
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("the output exists as {what}, not a regular file that could be replaced"),
+                ));
+            }
         }
         let (tmp, file) = TempPath::create_beside(target, None)?;
         Ok(Self { writer: BufWriter::with_capacity(1 << 20, file), tmp, target: target.to_path_buf() })
@@ -116,6 +127,19 @@ mod tests {
         let e = write_all(&target, b"data").unwrap_err();
         assert_eq!(e.kind(), io::ErrorKind::IsADirectory);
         assert_eq!(names(dir.path()), ["late_dir"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_output_that_exists_as_a_device_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        // A symlink to /dev/null: the rename would replace the link, but the
+        // user named a device and is told so.
+        let target = dir.path().join("null.png");
+        std::os::unix::fs::symlink("/dev/null", &target).unwrap();
+        let e = write_all(&target, b"data").unwrap_err();
+        assert!(e.to_string().contains("a device, not a regular file"), "{e}");
+        assert_eq!(names(dir.path()), ["null.png"]);
     }
 
     #[cfg(target_os = "linux")]

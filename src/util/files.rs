@@ -9,7 +9,7 @@ use std::io::{self, Read};
 use std::path::Path;
 
 /// What kind of thing `meta` describes, for a message refusing it.
-fn kind(meta: &std::fs::Metadata) -> &'static str {
+pub(crate) fn kind(meta: &std::fs::Metadata) -> &'static str {
     let t = meta.file_type();
     #[cfg(unix)]
     {
