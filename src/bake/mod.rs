@@ -17,9 +17,10 @@ use crate::octree::{parent_level, Attributes, BuildNode, Descriptor};
 use crate::store::file::{self, WriteOptions};
 use crate::store::layout::{LayoutError, LevelSource, NodeData};
 use crate::store::SvoError;
+use crate::util::temp::TempPath;
 use crate::voxelize::{self, ChunkError, VoxelizeError};
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 /// What [`voxelize_to_file`] built.
@@ -62,19 +63,6 @@ pub enum BuildError {
 /// and attributes.
 const RECORD: usize = 8 + std::mem::size_of::<Descriptor>() + std::mem::size_of::<Attributes>();
 
-/// Temporary per-level files, removed however the build ends.
-struct Spill {
-    paths: Vec<PathBuf>,
-}
-
-impl Drop for Spill {
-    fn drop(&mut self) {
-        for p in &self.paths {
-            let _ = std::fs::remove_file(p);
-        }
-    }
-}
-
 /// The levels above the chunk depth in memory (float normals, for the
 /// averages still to come), those below it in spill files (quantised).
 struct Levels {
@@ -114,23 +102,25 @@ pub fn voxelize_to_file(
     }
     let c = voxelize::chunk_depth(levels) as usize;
     let l = levels as usize;
-    let spill_path = |d: usize| {
-        let mut name = std::ffi::OsString::from(".");
-        name.push(path.file_name().unwrap_or_default());
-        name.push(format!(".level{d}.{}.tmp", std::process::id()));
-        path.with_file_name(name)
-    };
-    let spill_err = |d: usize| move |source| BuildError::Spill { path: spill_path(d), source };
-    let spill = Spill { paths: (c + 1..=l).map(spill_path).collect() };
+    // Spill files beside the output, created exclusively under unpredictable
+    // names (a name planted in advance is never written through) and removed
+    // when `spills` drops, on success, error or a signal (util::temp).
+    let mut spills: Vec<Option<TempPath>> = Vec::with_capacity(l + 1);
     let mut writers: Vec<Option<BufWriter<File>>> = Vec::with_capacity(l + 1);
     for d in 0..=l {
-        writers.push(match d > c {
-            true => {
-                Some(BufWriter::with_capacity(1 << 20, File::create(spill_path(d)).map_err(spill_err(d))?))
-            }
-            false => None,
-        });
+        if d > c {
+            let (tmp, file) = TempPath::create_beside(path, Some(&format!("level{d}")))
+                .map_err(|source| BuildError::Spill { path: path.to_path_buf(), source })?;
+            spills.push(Some(tmp));
+            writers.push(Some(BufWriter::with_capacity(1 << 20, file)));
+        } else {
+            spills.push(None);
+            writers.push(None);
+        }
     }
+    let spill_path =
+        |d: usize| spills[d].as_ref().map_or_else(|| path.to_path_buf(), |t| t.path().to_path_buf());
+    let spill_err = |d: usize| move |source| BuildError::Spill { path: spill_path(d), source };
     let mut counts = vec![0u64; l + 1];
     let mut chunk_roots: Vec<(u64, BuildNode)> = Vec::new();
     let mut bytes = Vec::new();
@@ -167,10 +157,10 @@ pub fn voxelize_to_file(
     let mut readers: Vec<Option<BufReader<File>>> = Vec::with_capacity(l + 1);
     for (d, w) in writers.into_iter().enumerate() {
         readers.push(match w {
-            Some(mut w) => {
-                w.flush().map_err(spill_err(d))?;
-                drop(w);
-                Some(BufReader::with_capacity(1 << 20, File::open(spill_path(d)).map_err(spill_err(d))?))
+            Some(w) => {
+                let mut file = w.into_inner().map_err(|e| spill_err(d)(e.into_error()))?;
+                file.seek(SeekFrom::Start(0)).map_err(spill_err(d))?;
+                Some(BufReader::with_capacity(1 << 20, file))
             }
             None => None,
         });
@@ -188,7 +178,7 @@ pub fn voxelize_to_file(
     let mut src = Levels { next_top: vec![0; top.len()], top, readers };
     let root = voxelize::root_cube(mesh);
     let w = file::write_levels(&mut src, root, levels, &counts, path, file_opts)?;
-    drop(spill);
+    drop(spills);
     Ok(Built {
         root,
         levels,
@@ -230,5 +220,34 @@ mod tests {
                 std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
             assert_eq!(names.len(), 2, "spill files removed: {names:?}");
         }
+    }
+
+    /// Issue 15, row 12: spill files were created with `File::create` at
+    /// `.NAME.levelD.PID.tmp`, so a symlink planted there was written through.
+    #[cfg(unix)]
+    #[test]
+    fn planted_spill_names_are_never_written_through() {
+        let mesh = Mesh::bundled();
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out.svo");
+        let victim = dir.path().join("victim");
+        std::fs::write(&victim, b"keep me").unwrap();
+        let levels = 7u32;
+        for d in 0..=levels {
+            let planted = dir.path().join(format!(".out.svo.level{d}.{}.tmp", std::process::id()));
+            std::os::unix::fs::symlink(&victim, planted).unwrap();
+        }
+        let opts = Options { levels, method: Method::Conservative, progress: None };
+        voxelize_to_file(&mesh, &opts, &out, WriteOptions::default()).unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"keep me");
+        assert!(std::fs::symlink_metadata(&out).unwrap().file_type().is_file());
+        let temps = std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter_map(|e| e.unwrap().file_name().into_string().ok())
+            .filter(|n| {
+                n.ends_with(".tmp") && std::fs::symlink_metadata(dir.path().join(n)).unwrap().is_file()
+            })
+            .count();
+        assert_eq!(temps, 0, "no spill file left behind");
     }
 }

@@ -11,6 +11,12 @@ use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
 use svocast::traverse::Algo;
 use svocast::voxelize::MAX_LEVELS;
 
+/// Largest `--page-size`, in nodes: a page is written, read and paged in
+/// whole, with its storage (16 bytes a node) and traversal data (48 bytes a
+/// node) at once, so 2^20 nodes is already 64 MiB a page; a larger page would
+/// only make the streaming budget coarser, and 2^30 asked for a 16 GiB buffer.
+pub(crate) const MAX_PAGE_SIZE: u32 = 1 << 20;
+
 /// Largest picture side, in pixels.
 pub(crate) const MAX_SIDE: u32 = 16384;
 
@@ -54,6 +60,15 @@ impl CameraArgs {
         let fit = Camera::fit(&model_bounds(store), self.up, self.fov, width, height);
         let target = self.target.unwrap_or(fit.target);
         let eye = self.eye.unwrap_or(target + (fit.eye - fit.target));
+        if !eye.is_finite() {
+            let b = model_bounds(store);
+            bail!(
+                "the model spans {} to {}: too large for f32 to place a camera far enough away to see it \
+                 whole; give --eye (and --target)",
+                show(b.min),
+                show(b.max)
+            );
+        }
         let what =
             if self.target.is_some() { "--target" } else { "the model's centre (the default --target)" };
         degenerate(eye, target, self.up, what)?;
@@ -63,14 +78,16 @@ impl CameraArgs {
 
 /// Refuses a camera without a view direction or with `up` along it.
 fn degenerate(eye: Vec3, target: Vec3, up: Vec3, target_is: &str) -> Result<()> {
+    // Relative to the points' magnitude only, so that a model at 1e-15 (or
+    // 1e30) is not taken for one point.
     let f = target - eye;
-    if f.length() <= f32::EPSILON * eye.abs().max_element().max(1.0) {
+    if f.abs().max_element() <= f32::EPSILON * eye.abs().max_element().max(target.abs().max_element()) {
         bail!(
             "--eye {} is the same point as {target_is}, so the camera has no direction to look in",
             show(eye)
         );
     }
-    if f.normalize().cross(up.normalize()).length() < 1e-6 {
+    if svocast::geom::unit(f).cross(svocast::geom::unit(up)).length() < 1e-6 {
         bail!(
             "--up {} is parallel to the view direction (--eye {} to {}), so nothing says which way is up; give another --up",
             show(up),
@@ -151,7 +168,7 @@ pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
 
 /// `--page-size`: a power of two.
 pub(crate) fn parse_page_size(s: &str) -> Result<u32, String> {
-    let v = in_range(s, 1, 1 << 30, "must be a power of two from 1 to 2^30")?;
+    let v = in_range(s, 1, MAX_PAGE_SIZE as i64, "must be a power of two from 1 to 2^20 (1048576)")?;
     if v.is_power_of_two() {
         Ok(v)
     } else {
@@ -203,6 +220,20 @@ pub(crate) fn check_input(path: &Path, expected: &str) -> Result<()> {
     Ok(())
 }
 
+/// Refuses an output that is the input itself (by device and inode, so a
+/// symlink, a hard link or a `dir/../` detour is seen through): writing it
+/// would replace what is being read.
+pub(crate) fn check_output_not_input(input: &Path, output: &Path, flag: &str) -> Result<()> {
+    if svocast::util::files::same_file(input, output) {
+        bail!(
+            "{flag} {} is the input {} itself; writing it would replace the input (name another file)",
+            output.display(),
+            input.display()
+        );
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -229,6 +260,10 @@ mod tests {
         assert_eq!(parse_threads("0").unwrap(), 0);
         assert_eq!(parse_page_size("4096").unwrap(), 4096);
         assert!(parse_page_size("1000").unwrap_err().contains("power of two"));
+        assert_eq!(parse_page_size("1048576").unwrap(), MAX_PAGE_SIZE);
+        for huge in ["1073741824", "2147483648", "2097152"] {
+            assert!(parse_page_size(huge).unwrap_err().contains("2^20 (1048576)"), "{huge}");
+        }
         assert!(parse_page_size("-4").unwrap_err().contains("power of two"));
         assert!(parse_megabytes("-5").unwrap_err().contains("positive"));
         assert!(parse_megabytes("0").unwrap_err().contains("positive"));

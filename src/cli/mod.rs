@@ -10,7 +10,7 @@ mod stream;
 mod view;
 
 use anyhow::{bail, Result};
-use args::{check_input, parse_levels, parse_page_size};
+use args::{check_input, check_output_not_input, parse_levels, parse_page_size};
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -123,6 +123,7 @@ pub fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    remove_temporaries_on_signals();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Voxelize(a) => voxelize_cmd(a),
@@ -141,6 +142,27 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP (Ctrl-C, `kill`, a closed terminal) the
+/// temporary files of the run (an `.svo` or PNG being written, the bake's
+/// per-level spill files) are removed, then the process dies of the signal as
+/// it would have without the handler, so that the shell sees exit 128 + signal
+/// (130, 143, 129) and a loop around the command stops on Ctrl-C. The handler
+/// is a thread fed by signal-hook's self-pipe, so the removal runs as ordinary
+/// code, not in signal context.
+fn remove_temporaries_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            svocast::util::temp::remove_all();
+            let _ = signal_hook::low_level::emulate_default_handler(sig);
+            std::process::exit(128 + sig);
+        }
+    });
 }
 
 /// The number of worker threads `--threads` asks for: 0 means one per core.
@@ -174,6 +196,14 @@ pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
     }
 }
 
+/// Says so on stderr when f32 holds the mesh's vertices more coarsely than
+/// the leaves at `levels` (see [`Mesh::precision_warning`]).
+fn warn_precision(mesh: &Mesh, levels: u32) {
+    if let Some(w) = mesh.precision_warning(levels) {
+        eprintln!("warning: {w}");
+    }
+}
+
 /// A progress bar on stderr for the voxelizer, hidden when `quiet`.
 fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
     if quiet {
@@ -195,6 +225,7 @@ fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
 
 /// Voxelizes a mesh in memory, reporting time and node counts on stderr.
 pub(crate) fn voxelize_mesh(mesh: &Mesh, levels: u32, method: Method, quiet: bool) -> Result<(Octree, f64)> {
+    warn_precision(mesh, levels);
     let t = Instant::now();
     let (bar, progress) = progress_bar(quiet);
     let tree = Octree::from_mesh(mesh, &voxelize::Options { levels, method, progress });
@@ -274,10 +305,15 @@ pub(crate) fn load_input(
 
 fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
+    check_output_not_input(&a.mesh, &a.output, "-o")?;
+    // The bake's per-level spill files beside the output are removed with the
+    // output's temporary file if a signal ends the run.
+    svocast::util::temp::watch_beside(&a.output);
     let t_load = Instant::now();
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();
     eprintln!("loaded {} ({}) in {load_s:.2} s", a.mesh.display(), plural(mesh.triangles.len(), "triangle"));
+    warn_precision(&mesh, a.levels);
     // Straight to the file, a spatial chunk at a time: the hierarchy is never
     // held in memory whole.
     let t_build = Instant::now();
