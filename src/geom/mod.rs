@@ -59,7 +59,7 @@ pub fn unit(v: Vec3) -> Vec3 {
     (v / v.abs().max_element()).normalize()
 }
 
-/// [`unit`], or zero for a zero (or non-finite) `v`.
+/// [`unit()`], or zero for a zero (or non-finite) `v`.
 pub fn unit_or_zero(v: Vec3) -> Vec3 {
     let u = unit(v);
     if u.is_finite() {
@@ -69,7 +69,7 @@ pub fn unit_or_zero(v: Vec3) -> Vec3 {
     }
 }
 
-/// The length of `v` without underflow or overflow on the way (see [`unit`]).
+/// The length of `v` without underflow or overflow on the way (see [`unit()`]).
 pub fn length(v: Vec3) -> f32 {
     let m = v.abs().max_element();
     if m == 0.0 || !m.is_finite() {
