@@ -164,14 +164,20 @@ pub(crate) fn push_back_to_front<T: Copy>(
     }
 }
 
+/// A stack entry, 16 bytes. The node's centre planes are not in it: every
+/// entry at depth d is a child of the node at depth d − 1 visited last (a
+/// node's children are all popped before anything below them on the stack),
+/// so a pop derives them from that node's planes, kept per depth, and the
+/// entry's slot. That is the same float arithmetic as deriving them at push,
+/// done only for the children actually visited.
 #[derive(Clone, Copy)]
 struct Entry {
     node: u32,
-    depth: u32,
+    /// `depth << 3 | slot` (the node's child index in its parent), or
+    /// [`STAND_IN`].
+    depth_slot: u32,
     tin: f32,
     tout: f32,
-    /// The node's centre planes (voxel space).
-    planes: [f32; 3],
 }
 
 /// Traces one ray (thesis TRACERAY); `stop_depth` is the depth at which the
@@ -190,19 +196,27 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
-    let mut stack = [Entry { node: 0, depth: 0, tin: 0.0, tout: 0.0, planes: [0.0; 3] }; STACK_SIZE];
-    stack[0] = Entry { node: 0, depth: 0, tin: 0.0, tout: 1.0, planes: [0.0; 3] };
+    let mut stack = [Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
+    stack[0] = Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 1.0 };
+    // The centre planes of the node visited last at each depth.
+    let mut path = [[0.0f32; 3]; crate::util::morton::MAX_LEVELS as usize + 1];
     let mut sp = 1usize;
     while sp > 0 {
         sp -= 1;
-        let Entry { node, depth, tin, tout, planes: pl } = stack[sp];
+        let Entry { node, depth_slot, tin, tout } = stack[sp];
         counters.visit(1);
+        let depth = if depth_slot == STAND_IN { STAND_IN } else { depth_slot >> 3 };
         // At the stop depth (a stand-in's is past every one) the node is not
         // read: it counts as a leaf.
         let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
             return Hit { node, t: seg.world_t(tin) };
         }
+        if depth > 0 {
+            let up = depth as usize - 1;
+            path[depth as usize] = offset_planes(path[up], half_edge(up as u32), (depth_slot & 7) as usize);
+        }
+        let pl = path[depth as usize];
         let (a, d, inv) = (seg.a, seg.d, seg.inv);
         // p_in, p_out and their sign masks against the centre planes.
         let pin = [a[0] + tin * d[0], a[1] + tin * d[1], a[2] + tin * d[2]];
@@ -230,16 +244,15 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
         let tmid = tx.min(ty).max(tx.max(ty).min(tz));
         let (pfirst, plast) = sort_bits([tx, ty, tz], tmin, tmax);
         let resident = store.children_resident(tn.first_child);
-        let q = half_edge(depth);
+        let below = (depth + 1) << 3;
         push_back_to_front(ma, mb, pfirst, plast, [tin, tmin, tmid, tmax, tout], |slot, t_in, t_out| {
             if !tn.has_child(slot) {
                 return;
             }
             stack[sp] = if resident {
-                let planes = offset_planes(pl, q, slot);
-                Entry { node: tn.child(slot), depth: depth + 1, tin: t_in, tout: t_out, planes }
+                Entry { node: tn.child(slot), depth_slot: below | slot as u32, tin: t_in, tout: t_out }
             } else {
-                Entry { node, depth: STAND_IN, tin: t_in, tout: t_out, planes: pl }
+                Entry { node, depth_slot: STAND_IN, tin: t_in, tout: t_out }
             };
             sp += 1;
         });
