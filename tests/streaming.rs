@@ -24,6 +24,11 @@ fn bunny() -> String {
     common::arg(&common::bunny())
 }
 
+/// `svocast info FILE --json`, parsed.
+fn info(p: &Path) -> serde_json::Value {
+    serde_json::from_str(ok(&svocast(&["info", s(p), "--json"])).lines().last().unwrap()).unwrap()
+}
+
 fn read_u32s(p: &Path) -> Vec<u32> {
     std::fs::read(p).unwrap().chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect()
 }
@@ -33,8 +38,7 @@ fn a_streamed_render_under_a_budget_fills_in_to_the_full_load() {
     let d = tempfile::tempdir().unwrap();
     let svo = d.path().join("b.svo");
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "8", "--page-size", "256"]));
-    let info: serde_json::Value =
-        serde_json::from_str(ok(&svocast(&["info", s(&svo), "--json"])).lines().last().unwrap()).unwrap();
+    let info = info(&svo);
     assert_eq!(info["page_size"], 256);
     assert!(info["subspaces"].as_u64().unwrap() > 10);
     let pages = info["pages"].as_u64().unwrap();
@@ -99,8 +103,7 @@ fn damaged_pages_fail_a_full_load_and_stay_coarse_while_streaming() {
     let d = tempfile::tempdir().unwrap();
     let svo = d.path().join("b.svo");
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "7", "--page-size", "128"]));
-    let info: serde_json::Value =
-        serde_json::from_str(ok(&svocast(&["info", s(&svo), "--json"])).lines().last().unwrap()).unwrap();
+    let info = info(&svo);
     let mut bytes = std::fs::read(&svo).unwrap();
     let n = bytes.len();
     // A bit in page 1, which holds coarse subspaces every view loads.
@@ -170,8 +173,7 @@ fn info_memory_figures_are_the_full_loads_and_old_files_are_refused() {
     let d = tempfile::tempdir().unwrap();
     let svo = d.path().join("m.svo");
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "7", "--page-size", "128"]));
-    let info: serde_json::Value =
-        serde_json::from_str(ok(&svocast(&["info", s(&svo), "--json"])).lines().last().unwrap()).unwrap();
+    let info = info(&svo);
     let (nodes, pages) = (info["nodes"].as_u64().unwrap(), info["pages"].as_u64().unwrap());
     let (runtime, disk) = (info["runtime_bytes"].as_u64().unwrap(), info["disk_bytes"].as_u64().unwrap());
     assert_eq!(disk, std::fs::metadata(&svo).unwrap().len());
@@ -210,9 +212,6 @@ fn lz4_pages_make_a_smaller_file_with_the_same_picture() {
     let (plain, packed) = (d.path().join("p.svo"), d.path().join("z.svo"));
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&plain), "--levels", "7", "--page-size", "256"]));
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&packed), "--levels", "7", "--page-size", "256", "--lz4"]));
-    let info = |p: &Path| -> serde_json::Value {
-        serde_json::from_str(ok(&svocast(&["info", s(p), "--json"])).lines().last().unwrap()).unwrap()
-    };
     let (a, b) = (info(&plain), info(&packed));
     assert_eq!((a["codec"].as_str(), b["codec"].as_str()), (Some("none"), Some("lz4")));
     assert_eq!(a["runtime_bytes"], b["runtime_bytes"]);
