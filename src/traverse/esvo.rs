@@ -230,6 +230,16 @@ mod tests {
         /// sees the cells below. ESVO agrees with Scalar on the ray moved a
         /// thousandth of a leaf to that side.
         InPlane,
+        /// Below ESVO's precision: the ray runs parallel to a lattice plane
+        /// (a direction component under 2⁻²³, which ESVO raises to ±2⁻²³)
+        /// within two ulps of ESVO's f32 [1, 2]³ frame of it (about 10⁻⁶ of a
+        /// leaf at 3 levels), without lying in it. ESVO rounds the origin into
+        /// that frame and its tilt then crosses the plane at a parameter that
+        /// rounding moves by about one root size, so which side of the plane the
+        /// ray ends on is decided by ESVO's quantisation, not by the geometry
+        /// (the reference sides with Scalar). Found by the 10⁸-ray run: 3 rays in
+        /// about 3·10⁷.
+        BelowEsvoPrecision,
     }
 
     #[derive(Debug, Default)]
@@ -279,6 +289,17 @@ mod tests {
         }
         if in_plane && trace_one::<Scalar, _>(t, nudged, d, stop).node == e.node {
             return Some(Tie::InPlane);
+        }
+        let cells = (1u64 << t.levels) as f64;
+        for k in 0..3 {
+            // The origin in ESVO's frame, as trace_ray computes it; its ulp there
+            // is 2⁻²³.
+            let u = (o[k] - root.min[k]) * (1.0 / root.size) + 1.0;
+            let c = (u as f64 - 1.0) * cells;
+            let off = (c - c.round()).abs() / cells;
+            if d[k].abs() < EPS && off <= 2.0 * EPS as f64 && !leaf_aligned(&root, t.levels, o, k) {
+                return Some(Tie::BelowEsvoPrecision);
+            }
         }
         None
     }
@@ -355,6 +376,24 @@ mod tests {
         }
         assert_clean(&c, "random rays");
         assert!(c.same as f64 >= 0.9999 * c.rays as f64, "{c:?}");
+    }
+
+    /// The case the 10⁸-ray run found (its tree 5350): a ray with a −0 x
+    /// component 6.5·10⁻⁷ of a leaf off the lattice plane x = 7 leaves. The exact
+    /// ray misses; ESVO, rounding the origin into its frame and tilting the ray,
+    /// hits a solid cell across the plane.
+    #[test]
+    fn a_ray_just_off_a_lattice_plane_is_below_esvos_precision() {
+        let mut rng = Rng(0x5EED_0000 + 5350);
+        let root = random_root(&mut rng);
+        let t = &mangled_tree(&mut rng, root, 3).tree;
+        let (o, d) = (Vec3::new(2.0988445, 0.27528012, 0.7047786), Vec3::new(-0.0, 0.7748006, -0.63220567));
+        let (e, s) = (trace_one::<Esvo, _>(t, o, d, 3), trace_one::<Scalar, _>(t, o, d, 3));
+        assert!(e.is_hit() && !s.is_hit(), "esvo {e:?}, scalar {s:?}");
+        let tol = tolerance(&root, o, d);
+        let v = Reference::new(t, 3).verdict(o.as_dvec3(), d.as_dvec3(), tol);
+        assert!(v.accepts(s.node, s.t, tol) && !v.accepts(e.node, e.t, tol));
+        assert_eq!(classify(t, 3, &Reference::new(t, 3), o, d, e, s), Some(Tie::BelowEsvoPrecision));
     }
 
     #[test]
@@ -496,5 +535,70 @@ mod tests {
         assert!(bad.is_empty(), "pixels disagreeing beyond ties: {bad:?}");
         assert!(frac >= 0.999, "{frac}");
         assert!(fs.hit_pixels() > 640 * 480 / 4);
+    }
+
+    /// Issue 15's 10⁸ rays: `packet` and `packet-fast` bit for bit against
+    /// `scalar` (node, distance, per-lane visits), on partly resident trees, and
+    /// `esvo` node for node but for its enumerated ties, over `SVOCAST_RAYS` rays
+    /// (default 10⁷; `.ci/run` runs the default) of hard packets (rays missing the
+    /// root, ±0 axis-parallel rays, rays in splitting planes, lattice diagonals,
+    /// origins inside voxels, on the surface and at the centre), the same made
+    /// coherent, and random packets, on random trees of 3 to 12 levels at random
+    /// stop depths. Ignored by default for its length:
+    /// `SVOCAST_RAYS=100000000 cargo test --release --lib rays_at_scale -- --ignored`.
+    #[test]
+    #[ignore]
+    fn rays_at_scale_agree_with_scalar() {
+        use crate::traverse::packet::Packet;
+        use crate::traverse::packet_fast::PacketFast;
+        use rayon::prelude::*;
+        let rays: u64 = std::env::var("SVOCAST_RAYS").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000_000);
+        const PACKETS_PER_TREE: u64 = 2048;
+        let trees = rays.div_ceil(8 * PACKETS_PER_TREE);
+        let totals = (0..trees)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = Rng(0x5EED_0000 + i);
+                let root = random_root(&mut rng);
+                let levels = 3 + (i % 10) as u32;
+                let partial = mangled_tree(&mut rng, root, levels);
+                let mut lanes = Vec::with_capacity(8 * PACKETS_PER_TREE as usize);
+                for j in 0..PACKETS_PER_TREE {
+                    let stop = 1 + rng.below(levels as u64) as u32;
+                    let rays = match j % 3 {
+                        0 => hard_packet(&mut rng, &root, levels),
+                        1 => coherent(hard_packet(&mut rng, &root, levels)),
+                        _ => {
+                            let origin = root.center() + rng.dir() * root.size * (0.2 + 2.0 * rng.f32());
+                            RayPacket { origin, dirs: [0; 8].map(|_| rng.dir()), valid: 0xFF }
+                        }
+                    };
+                    assert_same::<Packet>(&partial, &rays, stop);
+                    assert_same::<PacketFast>(&partial, &rays, stop);
+                    if stop == levels {
+                        lanes.extend(
+                            (0..8)
+                                .filter(|&k| rays.valid & (1 << k) != 0)
+                                .map(|k| (rays.origin, rays.dirs[k])),
+                        );
+                    }
+                }
+                let mut c = Comparison::default();
+                compare(&partial.tree, levels, &lanes, &mut c);
+                assert!(
+                    c.bad.is_empty(),
+                    "tree {i}: {} esvo rays disagree beyond ties, e.g. {:?}",
+                    c.bad.len(),
+                    &c.bad[..c.bad.len().min(4)]
+                );
+                (8 * PACKETS_PER_TREE, c.rays as u64, c.same as u64, c.ties.values().sum::<usize>() as u64)
+            })
+            .reduce(|| (0, 0, 0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3));
+        eprintln!(
+            "rays_at_scale: {} rays through packet and packet-fast bit for bit against scalar on {trees} trees; \
+             esvo on {} of them at full depth: {} the same node, {} enumerated ties, none beyond",
+            totals.0, totals.1, totals.2, totals.3
+        );
+        assert!(totals.0 >= rays);
     }
 }
