@@ -714,7 +714,8 @@ impl SvoFile {
             disk_bytes: len,
         };
         let h = &f.header;
-        check_links(&f.links, h.node_count, h.slot_count, h.page_size).map_err(|e| f.link_damage(e))?;
+        check_links(&f.links, h.node_count, h.slot_count, h.page_size, h.levels)
+            .map_err(|e| f.link_damage(e))?;
         Ok(f)
     }
 

@@ -73,6 +73,10 @@ pub enum LinkError {
     Child { link: u32, child: u32 },
     #[error("link {0} has an impossible subspace")]
     Subspace(u32),
+    #[error("link {0}'s start depth lies outside its subspace's depth and the tree's levels")]
+    Depth(u32),
+    #[error("link {0} is not among its parent's child links")]
+    Orphan(u32),
     #[error("links cover {covered} nodes, the file holds {nodes}")]
     Coverage { covered: u64, nodes: u64 },
 }
@@ -82,7 +86,7 @@ impl LinkError {
     pub fn link(&self) -> Option<u32> {
         use LinkError::*;
         match *self {
-            PastEnd(l) | Straddles(l) | ParentAfter(l) | Subspace(l) => Some(l),
+            PastEnd(l) | Straddles(l) | ParentAfter(l) | Subspace(l) | Depth(l) | Orphan(l) => Some(l),
             Gap { link, .. } | Child { link, .. } => Some(link),
             NotRoot => Some(0),
             Coverage { .. } => None,
@@ -92,13 +96,17 @@ impl LinkError {
 
 /// Checks the link table's structure: node ranges in order, each inside one
 /// page and the node array, separated by no more than a page's padding; the
-/// root first; parents before children and every child link naming its parent
-/// back, so the links form a tree; and together they cover every node.
+/// root first; parents before children, every child link naming its parent
+/// back and every parent listing its children, so the links form one tree that
+/// a selection from the root reaches whole; start depths within the tree's
+/// `levels`, so a full load selects every link; and together they cover every
+/// node.
 pub fn check_links(
     links: &[SubspaceLink],
     node_count: u64,
     slots: u64,
     page_size: u32,
+    levels: u32,
 ) -> Result<(), LinkError> {
     let ps = page_size as u64;
     let mut next = 0u64;
@@ -126,6 +134,11 @@ pub fn check_links(
         } else if l.parent >= i || l.start_node_parent >= l.start_node || l.start_node_parent_child_index > 7
         {
             return Err(LinkError::ParentAfter(i));
+        } else if !links[l.parent as usize].children.contains(&i) {
+            return Err(LinkError::Orphan(i));
+        }
+        if l.start_node_depth < l.subspace_depth || l.start_node_depth > levels {
+            return Err(LinkError::Depth(i));
         }
         for &c in l.children.iter().filter(|&&c| c != NONE) {
             if c <= i || c as usize >= links.len() || links[c as usize].parent != i {

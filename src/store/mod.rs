@@ -96,7 +96,7 @@ mod tests {
                 let padding = l.order.iter().filter(|&&o| o == link::NONE).count();
                 let pages = l.order.len().div_ceil(ps as usize);
                 assert!(padding <= 7 * pages, "{padding} padding slots in {pages} pages");
-                link::check_links(&l.links, t.node_count(), l.order.len() as u64, ps).unwrap();
+                link::check_links(&l.links, t.node_count(), l.order.len() as u64, ps, t.levels).unwrap();
                 for (i, link) in l.links.iter().enumerate() {
                     let r = link.nodes();
                     assert_eq!(r.start / ps, (r.end - 1) / ps, "link {i} straddles pages at page size {ps}");
@@ -184,11 +184,11 @@ mod tests {
         let t = sample(5, 10);
         let l = layout(&t, 16);
         let (n, slots) = (t.node_count(), l.order.len() as u64);
-        assert!(link::check_links(&l.links, n, slots, 16).is_ok());
+        assert!(link::check_links(&l.links, n, slots, 16, t.levels).is_ok());
         let check = |f: &dyn Fn(&mut Vec<SubspaceLink>)| {
             let mut bad = l.links.clone();
             f(&mut bad);
-            link::check_links(&bad, n, slots, 16)
+            link::check_links(&bad, n, slots, 16, t.levels)
         };
         assert!(check(&|b| b[1].start_node_parent = 99_999).is_err());
         assert!(check(&|b| b[2].node_count += 1).is_err());
@@ -196,6 +196,15 @@ mod tests {
         // A link that lists itself, or a link past the table, as its child.
         assert!(matches!(check(&|b| b[1].children[0] = 1), Err(LinkError::Child { link: 1, child: 1 })));
         assert!(check(&|b| b[0].children[3] = 1_000_000).is_err());
+        // A start depth no full load selects, and a link its parent does not
+        // list: both would be left out of every load, silently.
+        assert!(matches!(check(&|b| b[1].start_node_depth += 1 << 27), Err(LinkError::Depth(1))));
+        assert!(matches!(check(&|b| b[1].start_node_depth = t.levels + 1), Err(LinkError::Depth(1))));
+        let orphan = |b: &mut Vec<SubspaceLink>| {
+            let p = b[1].parent as usize;
+            b[p].children.iter_mut().filter(|c| **c == 1).for_each(|c| *c = link::NONE);
+        };
+        assert!(matches!(check(&orphan), Err(LinkError::Orphan(1))));
         // One link spanning every page.
         assert!(check(&|b| {
             b[0].node_count = slots as u32;

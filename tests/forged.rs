@@ -1,0 +1,219 @@
+//! Issue 15's structural faults on version 3 files: damage behind forged
+//! checksums (every CRC recomputed, so only the structural checks can find it),
+//! streaming that must end, and flags that must not be silently ignored. Each
+//! load path (`info`, `render`, `render --stream`) must judge a file the same
+//! way, with a clear error naming it and never a panic.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use svocast::octree::NODE_BYTES;
+use svocast::store::file::{
+    HEADER_BYTES, SECTION_BYTES, SECTION_LEVELS, SECTION_LINKS, SECTION_NODES, SECTION_PAGE_CRCS,
+};
+use svocast::store::SubspaceLink;
+
+fn svocast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_svocast")).args(args).output().expect("runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn ok(o: &Output) -> String {
+    let err = stderr(o);
+    assert!(o.status.success() && !err.contains("panicked"), "{err}");
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn u32_at(b: &[u8], o: usize) -> u32 {
+    u32::from_le_bytes(b[o..o + 4].try_into().unwrap())
+}
+
+fn u64_at(b: &[u8], o: usize) -> u64 {
+    u64::from_le_bytes(b[o..o + 8].try_into().unwrap())
+}
+
+/// The bunny voxelized at `levels` into `dir/name`, uncompressed.
+fn bunny_svo(dir: &Path, name: &str, levels: u32, page_size: u32) -> PathBuf {
+    let p = dir.join(name);
+    let (l, ps) = (levels.to_string(), page_size.to_string());
+    ok(&svocast(&[
+        "voxelize",
+        &common::arg(&common::bunny()),
+        "-o",
+        s(&p),
+        "--levels",
+        &l,
+        "--page-size",
+        &ps,
+    ]));
+    p
+}
+
+/// A section table entry: (index, offset, length).
+fn section(b: &[u8], kind: u32) -> (usize, usize, usize) {
+    let count = u32_at(b, 64) as usize;
+    (0..count)
+        .map(|i| (i, HEADER_BYTES + i * SECTION_BYTES))
+        .find(|&(_, o)| u32_at(b, o) == kind)
+        .map(|(i, o)| (i, u64_at(b, o + 8) as usize, u64_at(b, o + 16) as usize))
+        .expect("section present")
+}
+
+/// Recomputes every checksum of an uncompressed file, as an attacker would:
+/// each page's, the page checksum table's, the level counts', the links' and
+/// the header's. Whatever was changed then passes every CRC.
+fn reseal(b: &mut [u8]) {
+    let (page_size, slots) = (u32_at(b, 20) as usize, u64_at(b, 48) as usize);
+    let (_, nodes, _) = section(b, SECTION_NODES);
+    let (_, crcs, crcs_len) = section(b, SECTION_PAGE_CRCS);
+    let nb = NODE_BYTES as usize;
+    for p in 0..crcs_len / 4 {
+        let (start, end) = (p * page_size, ((p + 1) * page_size).min(slots));
+        let crc = crc32fast::hash(&b[nodes + start * nb..nodes + end * nb]);
+        b[crcs + 4 * p..crcs + 4 * p + 4].copy_from_slice(&crc.to_le_bytes());
+    }
+    for kind in [SECTION_PAGE_CRCS, SECTION_LEVELS, SECTION_LINKS] {
+        let (i, o, len) = section(b, kind);
+        let crc = crc32fast::hash(&b[o..o + len]);
+        let at = HEADER_BYTES + i * SECTION_BYTES + 24;
+        b[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+    }
+    let header = u32_at(b, 12) as usize;
+    b[68..72].fill(0);
+    let crc = crc32fast::hash(&b[..header]);
+    b[68..72].copy_from_slice(&crc.to_le_bytes());
+}
+
+/// The file's SubspaceLinks, and where the link table starts.
+fn links(b: &[u8]) -> (Vec<SubspaceLink>, usize) {
+    let (_, o, len) = section(b, SECTION_LINKS);
+    (bytemuck::pod_collect_to_vec(&b[o..o + len]), o)
+}
+
+fn put_links(b: &mut [u8], links: &[SubspaceLink]) {
+    let (_, o, len) = section(b, SECTION_LINKS);
+    b[o..o + len].copy_from_slice(bytemuck::cast_slice(links));
+}
+
+/// What each load path makes of `p`: `info`, a whole render, a streamed render
+/// to the end of its load. None may panic or die of a signal.
+fn every_load_path(p: &Path, out: &Path) -> [Output; 3] {
+    let png = out.join("x.png");
+    let (png, file) = (s(&png), s(p));
+    let size = ["--width", "64", "--height", "48"];
+    let whole = [&["render", file, "-o", png][..], &size].concat();
+    let streamed = [&["render", file, "-o", png, "--stream", "--until-loaded"][..], &size].concat();
+    let runs = [svocast(&["info", file]), svocast(&whole), svocast(&streamed)];
+    for (o, what) in runs.iter().zip(["info", "render", "render --stream"]) {
+        let err = stderr(o);
+        assert!(
+            o.status.code().is_some() && !err.contains("panicked"),
+            "{what} {file}: {:?} {err}",
+            o.status
+        );
+    }
+    runs
+}
+
+/// Every load path refuses `p` with an error naming the file and saying it is
+/// damaged, and `needle`.
+fn refused_everywhere(p: &Path, out: &Path, needle: &str) {
+    for (o, what) in every_load_path(p, out).iter().zip(["info", "render", "render --stream"]) {
+        let err = stderr(o);
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        let name = p.file_name().unwrap().to_str().unwrap();
+        assert!(err.contains(name) && err.contains("damaged") && err.contains(needle), "{what}: {err}");
+    }
+}
+
+/// Row 3: a SubspaceLink listing itself, or an ancestor, as its child would
+/// make the links a cycle; the link check requires a tree.
+#[test]
+fn a_link_naming_itself_or_an_ancestor_as_its_child_is_damage_on_every_path() {
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 8, 64);
+    let good = std::fs::read(&p).unwrap();
+    let (ls, _) = links(&good);
+    // A link with a parent and children of its own.
+    let k = (1..ls.len()).find(|&i| ls[i].children.iter().any(|&c| c != u32::MAX)).expect("a middle link");
+    for child in [k as u32, 0, ls[k].parent] {
+        let mut b = good.clone();
+        let mut l = ls.clone();
+        let slot = l[k].children.iter().position(|&c| c != u32::MAX).unwrap();
+        l[k].children[slot] = child;
+        put_links(&mut b, &l);
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        refused_everywhere(&p, d.path(), &format!("link {k} names a child link {child}"));
+    }
+}
+
+/// Row 4: child link indices past the table, and random flips anywhere in the
+/// link table: an error naming the file or a file every path accepts alike,
+/// never a panic, and a streamed render of a refused file never exits 0.
+#[test]
+fn link_children_past_the_table_and_random_link_flips_are_judged_alike_on_every_path() {
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 7, 64);
+    let good = std::fs::read(&p).unwrap();
+    let (ls, at) = links(&good);
+    for past in [ls.len() as u32, ls.len() as u32 + 31, u32::MAX - 1] {
+        let mut b = good.clone();
+        let mut l = ls.clone();
+        l[0].children[7] = past;
+        put_links(&mut b, &l);
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        refused_everywhere(&p, d.path(), &format!("link 0 names a child link {past}"));
+    }
+    let link_bytes = ls.len() * std::mem::size_of::<SubspaceLink>();
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut refused = 0;
+    for _ in 0..120 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let mut b = good.clone();
+        let off = (seed as usize >> 8) % link_bytes;
+        b[at + off] ^= 1 << (seed % 8);
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        let [info, whole, streamed] = every_load_path(&p, d.path());
+        let codes = [info.status.code(), whole.status.code(), streamed.status.code()];
+        let all = [&info, &whole, &streamed].map(stderr).join(" | ");
+        let (link, field) =
+            (off / std::mem::size_of::<SubspaceLink>(), off % std::mem::size_of::<SubspaceLink>());
+        let what = format!("link {link}, byte {field}, bit {}", seed % 8);
+        assert!(codes == [Some(0); 3] || codes == [Some(1); 3], "{what}: {codes:?}: {all}");
+        if codes[0] == Some(1) {
+            refused += 1;
+            assert!(stderr(&streamed).contains("b.svo") && stderr(&streamed).contains("damaged"));
+        }
+    }
+    assert!(refused > 0, "some flips are damage the checks find");
+}
+
+/// Row 5: a file re-paged at 1024 nodes per page whose first link claims every
+/// node (so its range spans every page): damage, found before any page is used.
+#[test]
+fn a_link_spanning_every_page_is_damage_on_every_path() {
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 8, 1024);
+    let mut b = std::fs::read(&p).unwrap();
+    let (mut l, _) = links(&b);
+    let slots = u64_at(&b, 48);
+    assert!(slots > 4 * 1024, "several pages");
+    l[0].node_count = slots as u32;
+    put_links(&mut b, &l);
+    reseal(&mut b);
+    std::fs::write(&p, &b).unwrap();
+    refused_everywhere(&p, d.path(), "link 0's nodes straddle a page");
+}
