@@ -217,3 +217,60 @@ fn a_link_spanning_every_page_is_damage_on_every_path() {
     std::fs::write(&p, &b).unwrap();
     refused_everywhere(&p, d.path(), "link 0's nodes straddle a page");
 }
+
+/// The summary line of `render --stream ... --json`.
+fn summary(o: &Output) -> serde_json::Value {
+    serde_json::from_str(ok(o).lines().last().unwrap()).unwrap()
+}
+
+/// Row 6: a header claiming pages of 2^31 nodes (consistent otherwise: one
+/// page holds the whole file) is damage, not a 26 GB allocation; a budget past
+/// the file's size is capped at the file; an infinite one is a usage error.
+#[test]
+fn a_huge_page_size_is_damage_and_a_huge_budget_is_capped_at_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 6, 1 << 20);
+    let good = std::fs::read(&p).unwrap();
+    assert_eq!(u64_at(&good, 56), 1, "one page");
+    let png = d.path().join("x.png");
+    let stream = |extra: &[&str]| {
+        let args = [
+            &["render", s(&p), "-o", s(&png), "--stream", "--json", "--width", "32", "--height", "24"],
+            extra,
+        ];
+        svocast(&args.concat())
+    };
+    let whole = summary(&stream(&[]));
+    for budget in ["100000000", "1e30"] {
+        let capped = summary(&stream(&["--memory-budget", budget]));
+        assert_eq!(capped["budget_bytes"], whole["budget_bytes"], "--memory-budget {budget}");
+        assert_eq!(capped["pending_loads"], 0);
+    }
+    for budget in ["inf", "nan", "-1", "0"] {
+        let o = stream(&["--memory-budget", budget]);
+        assert_eq!(o.status.code(), Some(2), "--memory-budget {budget}: {}", stderr(&o));
+    }
+    for page_size in [1u32 << 31, 1 << 21] {
+        let mut b = good.clone();
+        b[20..24].copy_from_slice(&page_size.to_le_bytes());
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        refused_everywhere(&p, d.path(), &format!("page size {page_size} is past the largest"));
+    }
+}
+
+/// Row 18: `--memory-budget` (and `--until-loaded`) mean nothing to a whole
+/// load, so without `--stream` they are usage errors, not silently ignored.
+#[test]
+fn streaming_flags_without_stream_are_usage_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 5, 64);
+    let png = d.path().join("x.png");
+    for flags in [&["--memory-budget", "1"][..], &["--until-loaded"]] {
+        let o = svocast(&[&["render", s(&p), "-o", s(&png)][..], flags].concat());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(err.contains(flags[0]) && err.contains("--stream"), "{flags:?}: {err}");
+        assert!(!png.exists());
+    }
+}

@@ -11,11 +11,9 @@ use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
 use svocast::traverse::Algo;
 use svocast::voxelize::MAX_LEVELS;
 
-/// Largest `--page-size`, in nodes: a page is written, read and paged in
-/// whole, with its storage (16 bytes a node) and traversal data (48 bytes a
-/// node) at once, so 2^20 nodes is already 64 MiB a page; a larger page would
-/// only make the streaming budget coarser, and 2^30 asked for a 16 GiB buffer.
-pub(crate) const MAX_PAGE_SIZE: u32 = 1 << 20;
+/// Largest `--page-size`, in nodes: the largest page the page store reads
+/// (2^30 once asked the writer for a 16 GiB buffer).
+pub(crate) use svocast::store::layout::MAX_PAGE_SIZE;
 
 /// Largest picture side, in pixels.
 pub(crate) const MAX_SIDE: u32 = 16384;

@@ -33,7 +33,7 @@
 //! the loader rebuilt 48 bytes of traversal data per node, with these pages;
 //! older files are refused with a message to voxelize the mesh again.
 
-use super::layout::{layout_stream, LayoutError, LevelSource, Slot, MIN_PAGE_SIZE};
+use super::layout::{layout_stream, LayoutError, LevelSource, Slot, MAX_PAGE_SIZE, MIN_PAGE_SIZE};
 use super::link::{check_links, LinkError, SubspaceLink, NONE};
 use super::SvoError;
 use crate::geom::RootCube;
@@ -298,6 +298,11 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     if !(h.root.size > 0.0 && h.root.size.is_finite() && h.root.min.is_finite()) {
         return Err(damaged(path, "the header's root cube is not finite and positive", None, header_range));
     }
+    // Checked before anything is sized by it: the page pools reserve whole pages.
+    if h.page_size > MAX_PAGE_SIZE {
+        let what = format!("the header's page size {} is past the largest, {MAX_PAGE_SIZE}", h.page_size);
+        return Err(damaged(path, what, None, header_range.clone()));
+    }
     // Padding fills at most seven slots at the end of a page (a sibling group
     // that did not fit), and node indices are u32.
     let padding_ok = h.slot_count >= h.node_count
@@ -466,6 +471,9 @@ pub fn write_levels<S: LevelSource>(
     let ps = opts.page_size;
     if ps < MIN_PAGE_SIZE {
         return Err(layout_err(LayoutError::SmallPages(ps)));
+    }
+    if ps > MAX_PAGE_SIZE {
+        return Err(layout_err(LayoutError::LargePages(ps)));
     }
     let n: u64 = nodes_per_level.iter().sum();
     let mut kinds = vec![SECTION_NODES];

@@ -31,11 +31,18 @@ use std::collections::VecDeque;
 /// The smallest page: the root and its eight children, which share a page.
 pub const MIN_PAGE_SIZE: u32 = 9;
 
+/// The largest page, in nodes: a page is read, checked and paged in whole, so
+/// 2^20 nodes (12 MiB) is already coarse for a streaming budget, and the page
+/// pools reserve whole pages, so a file claiming 2^31 would ask for tens of GB.
+pub const MAX_PAGE_SIZE: u32 = 1 << 20;
+
 /// Why a hierarchy could not be laid out.
 #[derive(Debug, thiserror::Error)]
 pub enum LayoutError {
     #[error("a page of {0} nodes cannot hold a node and its eight children (at least {MIN_PAGE_SIZE})")]
     SmallPages(u32),
+    #[error("a page of {0} nodes is larger than the page store takes (at most {MAX_PAGE_SIZE})")]
+    LargePages(u32),
     #[error("level {0} holds fewer nodes than the level above names")]
     Exhausted(u32),
     #[error("level {depth} is not in path-key order (found {found:#x}, expected {expected:#x})")]

@@ -141,6 +141,18 @@ mod tests {
         assert!(e.contains("cannot hold a node and its eight children"), "{e}");
     }
 
+    /// A file the page store would refuse to read is never written.
+    #[test]
+    fn pages_larger_than_the_page_store_takes_are_refused() {
+        let t = sample(4, 5);
+        let dir = tempfile::tempdir().unwrap();
+        let e = file::write(&t, &dir.path().join("t.svo"), layout::MAX_PAGE_SIZE * 2).unwrap_err();
+        let e = format!("{e}: {}", std::error::Error::source(&e).expect("the layout's error"));
+        assert!(e.contains("larger than the page store takes"), "{e}");
+        assert!(!dir.path().join("t.svo").exists());
+        file::write(&t, &dir.path().join("t.svo"), layout::MAX_PAGE_SIZE).unwrap();
+    }
+
     #[test]
     fn full_load_equals_the_in_memory_octree_and_renders_the_same() {
         let t = sample(6, 30);
