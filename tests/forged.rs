@@ -266,7 +266,7 @@ fn streaming_flags_without_stream_are_usage_errors() {
     let d = tempfile::tempdir().unwrap();
     let p = bunny_svo(d.path(), "b.svo", 5, 64);
     let png = d.path().join("x.png");
-    for flags in [&["--memory-budget", "1"][..], &["--until-loaded"]] {
+    for flags in [&["--memory-budget", "1"][..], &["--until-loaded"], &["--until-loaded-timeout", "5"]] {
         let o = svocast(&[&["render", s(&p), "-o", s(&png)][..], flags].concat());
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");

@@ -2,7 +2,7 @@
 
 use super::args::{
     algo_parser, check_input, check_output_not_input, parse_count, parse_levels, parse_megabytes,
-    parse_positive, parse_side, parse_threads, parse_vec3, show, CameraArgs,
+    parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
@@ -114,6 +114,10 @@ pub(crate) struct RenderArgs {
     /// With --stream: keep rendering after --frames until loading has finished.
     #[arg(long, requires = "stream")]
     pub(crate) until_loaded: bool,
+    /// With --stream --until-loaded: fail (exit 1, no picture written) if loading
+    /// has not finished after this many seconds [default: 60].
+    #[arg(long, value_name = "SECS", value_parser = parse_seconds, allow_negative_numbers = true, requires = "until_loaded")]
+    pub(crate) until_loaded_timeout: Option<f32>,
     /// With --stream --until-loaded: once loaded, jump the eye here (same target)
     /// and render until loaded again, timing the jump.
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true, requires = "until_loaded")]

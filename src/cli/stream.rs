@@ -27,6 +27,11 @@ fn desired_depth(frame: &Frame, camera: &Camera, root: &RootCube, levels: u32, c
     camera.lod_depth(root, levels, z, current)
 }
 
+/// How long `--until-loaded` waits by default. A full streamed load of the
+/// 11-level dragon takes seconds; a minute leaves room for a busy machine and
+/// still ends a load that cannot finish (issue 15 row 1 once spun forever).
+const UNTIL_LOADED_TIMEOUT_S: f32 = 60.0;
+
 /// `svocast render --stream`.
 pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let a = &args;
@@ -73,7 +78,11 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let mut frame = Frame::default();
     let mut ms = Vec::new();
     let mut filled_at: Option<f64> = None;
-    let max_frames = if a.until_loaded { a.frames.max(100_000) } else { a.frames };
+    // --until-loaded ends when the load does, or at its time cap; never on a
+    // frame count, which ended an unfinished load with exit 0.
+    let timeout = a.until_loaded.then(|| a.until_loaded_timeout.unwrap_or(UNTIL_LOADED_TIMEOUT_S));
+    let max_frames = if a.until_loaded { usize::MAX } else { a.frames };
+    let mut timed_out = false;
     let mut n = 0;
     let mut last_snapshot = streamer.snapshot();
     while n < max_frames {
@@ -123,6 +132,20 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
             }
             break;
         }
+        if timeout.is_some_and(|t| t_start.elapsed().as_secs_f32() >= t) {
+            timed_out = true;
+            break;
+        }
+    }
+    if let (true, Some(t)) = (timed_out, timeout) {
+        // The picture and figures asked for are the finished load's: a partial
+        // one under exit 0 would pass for it.
+        bail!(
+            "{name}: loading did not finish within the {t} s of --until-loaded-timeout ({} pending after {}{}); nothing was written",
+            plural(streamer.pending(), "load"),
+            plural(n, "frame"),
+            if jumped_at.is_some() { ", after the jump" } else { "" }
+        );
     }
     let mut pixels = Vec::new();
     let shading = Shading { view, ..Shading::default() };

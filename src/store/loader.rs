@@ -307,8 +307,13 @@ impl Loader {
         }
     }
 
-    /// One load step toward `req`, reading at most `max_pages` new pages, then
-    /// publishing. Call repeatedly until `pending` is zero.
+    /// One load step toward `req`, reading `max_pages` new pages (fewer if
+    /// fewer are missing or free slots run out), then publishing. Call
+    /// repeatedly until `pending` is zero. While the step has spent less time
+    /// reading than selecting, it reads on past `max_pages`: selection costs
+    /// time in the number of links, so with small pages a fixed page count per
+    /// step made a full load quadratic (the 9-level bunny at 16 nodes a page,
+    /// 185,702 links: 48 ms a step for 32 pages, two minutes; issue 15 row 1).
     pub fn step(&mut self, req: &Request, max_pages: usize) -> Step {
         let t_step = std::time::Instant::now();
         self.reclaim();
@@ -342,9 +347,13 @@ impl Loader {
             .into_iter()
             .collect();
         to_read.sort_unstable();
-        to_read.truncate(max_pages.min(self.free.len()));
+        to_read.truncate(self.free.len());
         let t_read = std::time::Instant::now();
-        for &p in &to_read {
+        let selecting = t_read - t_step;
+        for (k, &p) in to_read.iter().enumerate() {
+            if k >= max_pages && t_read.elapsed() >= selecting {
+                break;
+            }
             let slot = self.free.pop().expect("counted above");
             let slots = self.file.page_nodes(p as u64);
             let n = (slots.end - slots.start) as usize;
