@@ -274,3 +274,83 @@ fn streaming_flags_without_stream_are_usage_errors() {
         assert!(!png.exists());
     }
 }
+
+/// Row 17: no stored normal can be NaN any more (every 16-bit octahedral code
+/// decodes to a finite unit vector), and child-mask flips behind forged page
+/// checksums meet the same descriptor check on every load path: `info` and a
+/// whole render agree, a streamed render that loads the page reports it, and
+/// no traversal panics on what passes.
+#[test]
+fn every_normal_code_is_finite_and_child_mask_flips_are_judged_alike_on_every_path() {
+    for code in 0..=u16::MAX {
+        let n = svocast::geom::oct_decode(code);
+        assert!(n.is_finite() && (n.length() - 1.0).abs() < 1e-3, "code {code:#x}: {n}");
+    }
+    let d = tempfile::tempdir().unwrap();
+    let p = bunny_svo(d.path(), "b.svo", 7, 64);
+    let good = std::fs::read(&p).unwrap();
+    let (_, nodes, _) = section(&good, SECTION_NODES);
+    let (page_size, slots) = (u32_at(&good, 20) as usize, u64_at(&good, 48) as usize);
+    let nb = NODE_BYTES as usize;
+    let png = d.path().join("x.png");
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut refused = 0;
+    for _ in 0..40 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        // A descriptor's child mask: byte 4 of its 8 bytes, in its page's
+        // descriptor half.
+        let node = (seed >> 8) as usize % slots;
+        let (page, k) = (node / page_size, node % page_size);
+        let at = nodes + page * page_size * nb + k * 8 + 4;
+        let mut b = good.clone();
+        b[at] ^= 1 << (seed % 8);
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        let what = format!("node {node}, mask bit {}", seed % 8);
+        let [info, whole, _] = every_load_path(&p, d.path());
+        assert_eq!(info.status.code(), whole.status.code(), "{what}: {} | {}", stderr(&info), stderr(&whole));
+        let streamed = svocast(&[
+            "render",
+            s(&p),
+            "-o",
+            s(&png),
+            "--stream",
+            "--until-loaded",
+            "--width",
+            "640",
+            "--height",
+            "480",
+        ]);
+        let err = stderr(&streamed);
+        assert!(streamed.status.code().is_some() && !err.contains("panicked"), "{what}: {err}");
+        if info.status.code() == Some(1) {
+            refused += 1;
+            assert!(stderr(&info).contains("names children outside one page"), "{what}: {}", stderr(&info));
+            assert!(err.contains("b.svo") && err.contains("damaged"), "{what}: streamed: {err}");
+        } else {
+            assert!(!err.contains("damaged") && streamed.status.success(), "{what}: {err}");
+            for algo in ["scalar", "packet", "esvo"] {
+                let o = svocast(&[
+                    "render",
+                    s(&p),
+                    "-o",
+                    s(&png),
+                    "--algo",
+                    algo,
+                    "--width",
+                    "64",
+                    "--height",
+                    "48",
+                ]);
+                assert!(
+                    o.status.success() && !stderr(&o).contains("panicked"),
+                    "{what}, {algo}: {}",
+                    stderr(&o)
+                );
+            }
+        }
+    }
+    assert!(refused > 0, "some flips name children outside one page");
+}
