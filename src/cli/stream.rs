@@ -99,6 +99,9 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
         for w in streamer.take_warnings() {
             eprintln!("warning: {}; its subspaces stay at the coarser level", chain(&w));
         }
+        if let Some(why) = streamer.failure() {
+            bail!("{name}: {why}; nothing was written");
+        }
         let pending = streamer.pending();
         let loaded = settled && !asked;
         if loaded && filled_at.is_none() {
@@ -136,6 +139,9 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
             timed_out = true;
             break;
         }
+    }
+    if let Some(why) = streamer.failure() {
+        bail!("{name}: {why}; nothing was written");
     }
     if let (true, Some(t)) = (timed_out, timeout) {
         // The picture and figures asked for are the finished load's: a partial

@@ -25,6 +25,8 @@ struct Shared {
     idle_at: Mutex<Option<Instant>>,
     stats: Mutex<LoadStats>,
     warnings: Mutex<Vec<SvoError>>,
+    /// Why the loader thread died, if it did.
+    failure: Mutex<Option<String>>,
 }
 
 /// A running loader thread.
@@ -39,6 +41,11 @@ pub struct Streamer {
 impl Streamer {
     /// Moves `store` to a new loader thread.
     pub fn start(store: Loader) -> Streamer {
+        Streamer::spawn(store, run)
+    }
+
+    /// Starts the loader thread running `body` (tests inject failures here).
+    fn spawn(store: Loader, body: fn(Loader, Receiver<Request>, Arc<Shared>) -> Loader) -> Streamer {
         let published = store.published();
         let capacity_bytes = store.capacity_bytes();
         let shared = Arc::new(Shared::default());
@@ -46,7 +53,23 @@ impl Streamer {
         let sh = shared.clone();
         let handle = std::thread::Builder::new()
             .name("svocast-loader".into())
-            .spawn(move || run(store, rx, sh))
+            .spawn(move || {
+                let failure = sh.clone();
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| body(store, rx, sh))) {
+                    Ok(store) => store,
+                    Err(payload) => {
+                        let why = payload
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| payload.downcast_ref::<String>().cloned())
+                            .unwrap_or_else(|| "no message".into());
+                        let mut f = failure.failure.lock().unwrap_or_else(|e| e.into_inner());
+                        *f = Some(format!("the loader thread panicked: {why}"));
+                        drop(f);
+                        std::panic::resume_unwind(payload)
+                    }
+                }
+            })
             .expect("spawning the loader thread");
         Streamer { published, tx: Some(tx), shared, handle: Some(handle), capacity_bytes }
     }
@@ -93,6 +116,13 @@ impl Streamer {
     /// The memory budget the pools were sized to.
     pub fn capacity_bytes(&self) -> u64 {
         self.capacity_bytes
+    }
+
+    /// Why the loader thread died, once it has: it ends on its own only by
+    /// panicking, and a render that went on would show whatever was resident
+    /// as if loading had merely stopped (issue 15 row 4 once exited 0 so).
+    pub fn failure(&self) -> Option<String> {
+        self.shared.failure.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     /// Stops the loader and returns its store.
@@ -167,6 +197,27 @@ mod tests {
     use crate::traverse::testing::{random_tree, Rng};
     use crate::traverse::Algo;
     use glam::Vec3;
+
+    #[test]
+    fn a_loader_thread_that_dies_is_reported_not_waited_for() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = random_tree(&mut Rng(3), RootCube { min: Vec3::splat(-1.0), size: 2.0 }, 5, 10, 2);
+        let p = dir.path().join("d.svo");
+        file::write(&t, &p, 16).unwrap();
+        let streamer = Streamer::spawn(Loader::open(&p, None).unwrap(), |_, _, _| panic!("injected fault"));
+        let t0 = std::time::Instant::now();
+        let why = loop {
+            if let Some(why) = streamer.failure() {
+                break why;
+            }
+            assert!(t0.elapsed().as_secs() < 30, "the failure is seen");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        };
+        assert_eq!(why, "the loader thread panicked: injected fault");
+        let running = Streamer::start(Loader::open(&p, None).unwrap());
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        assert_eq!(running.failure(), None, "a live loader has not failed");
+    }
 
     #[test]
     fn rendering_and_loading_run_concurrently_under_camera_jumps() {
