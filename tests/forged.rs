@@ -40,6 +40,14 @@ fn u64_at(b: &[u8], o: usize) -> u64 {
     u64::from_le_bytes(b[o..o + 8].try_into().unwrap())
 }
 
+/// The next state of a xorshift64 generator: seeded flips, the same every run.
+fn xorshift(seed: &mut u64) -> u64 {
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
+    *seed
+}
+
 /// The bunny voxelized at `levels` into `dir/name`, uncompressed.
 fn bunny_svo(dir: &Path, name: &str, levels: u32, page_size: u32) -> PathBuf {
     let p = dir.join(name);
@@ -178,9 +186,7 @@ fn link_children_past_the_table_and_random_link_flips_are_judged_alike_on_every_
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut refused = 0;
     for _ in 0..120 {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
+        xorshift(&mut seed);
         let mut b = good.clone();
         let off = (seed as usize >> 8) % link_bytes;
         b[at + off] ^= 1 << (seed % 8);
@@ -296,9 +302,7 @@ fn every_normal_code_is_finite_and_child_mask_flips_are_judged_alike_on_every_pa
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let mut refused = 0;
     for _ in 0..40 {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
+        xorshift(&mut seed);
         // A descriptor's child mask: byte 4 of its 8 bytes, in its page's
         // descriptor half.
         let node = (seed >> 8) as usize % slots;

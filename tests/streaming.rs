@@ -229,6 +229,14 @@ fn lz4_pages_make_a_smaller_file_with_the_same_picture() {
     assert_eq!(render(&plain, &streamed), render(&packed, &streamed));
 }
 
+/// `render SVO -o PNG --stream --until-loaded` at 640×480 with the time cap
+/// `timeout` (seconds) and `extra` flags.
+fn until_loaded(svo: &Path, png: &Path, timeout: &str, extra: &[&str]) -> Output {
+    let args =
+        ["render", s(svo), "-o", s(png), "--stream", "--until-loaded", "--until-loaded-timeout", timeout];
+    svocast(&[&args[..], &["--width", "640", "--height", "480"], extra].concat())
+}
+
 /// Issue 15 row 1: `--until-loaded` with no budget ends, the load finished, on
 /// the bundled bunny (default pages, and 16-node pages, whose 185,702 links
 /// once made every 32-page step cost 48 ms of selection: two minutes), the
@@ -246,22 +254,7 @@ fn until_loaded_with_no_budget_finishes_the_load() {
         ok(&svocast(&["voxelize", mesh, "-o", s(&svo), "--levels", levels, "--page-size", page_size]));
         let png = d.path().join(format!("m{k}.png"));
         let t0 = std::time::Instant::now();
-        let o = svocast(&[
-            "render",
-            s(&svo),
-            "-o",
-            s(&png),
-            "--stream",
-            "--until-loaded",
-            "--until-loaded-timeout",
-            "120",
-            "--width",
-            "640",
-            "--height",
-            "480",
-            "--json",
-        ]);
-        let out = ok(&o);
+        let out = ok(&until_loaded(&svo, &png, "120", &["--json"]));
         let j: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
         let what = format!("{mesh} at {levels} levels, pages of {page_size}: {j}");
         assert_eq!(j["pending_loads"], 0, "{what}");
@@ -279,20 +272,7 @@ fn until_loaded_gives_up_at_its_timeout_with_an_error() {
     let svo = d.path().join("b.svo");
     ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "9", "--page-size", "16"]));
     let png = d.path().join("b.png");
-    let o = svocast(&[
-        "render",
-        s(&svo),
-        "-o",
-        s(&png),
-        "--stream",
-        "--until-loaded",
-        "--until-loaded-timeout",
-        "0",
-        "--width",
-        "640",
-        "--height",
-        "480",
-    ]);
+    let o = until_loaded(&svo, &png, "0", &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
