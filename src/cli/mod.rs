@@ -204,17 +204,22 @@ fn warn_precision(mesh: &Mesh, levels: u32) {
     }
 }
 
+/// A progress bar on stderr in `template`'s style (indicatif draws it only on
+/// a terminal, so stdout's table or JSON is never mixed with it).
+pub(crate) fn stderr_bar(template: &str) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(template) {
+        bar.set_style(style);
+    }
+    bar
+}
+
 /// A progress bar on stderr for the voxelizer, hidden when `quiet`.
 fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
     if quiet {
         return (ProgressBar::hidden(), None);
     }
-    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
-    if let Ok(style) =
-        ProgressStyle::with_template("voxelizing {bar:40} {pos}/{len} triangle visits, {elapsed} (eta {eta})")
-    {
-        bar.set_style(style);
-    }
+    let bar = stderr_bar("voxelizing {bar:40} {pos}/{len} triangle visits, {elapsed} (eta {eta})");
     let b = bar.clone();
     let progress = Progress::new(move |done, total| {
         b.set_length(total);
@@ -306,9 +311,6 @@ pub(crate) fn load_input(
 fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
     check_output_not_input(&a.mesh, &a.output, "-o")?;
-    // The bake's per-level spill files beside the output are removed with the
-    // output's temporary file if a signal ends the run.
-    svocast::util::temp::watch_beside(&a.output);
     let t_load = Instant::now();
     let mesh = Mesh::load(&a.mesh)?;
     let load_s = t_load.elapsed().as_secs_f64();

@@ -21,9 +21,6 @@ use std::sync::Mutex;
 
 /// Temporary files of this process that exist now.
 static REGISTRY: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
-/// Targets whose temporary files of this process, however they were created,
-/// [`remove_all`] also removes (see [`watch_beside`]).
-static WATCHED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// Set by [`remove_all`]: the process is ending, no new temporary file may outlive it.
 static ENDING: AtomicBool = AtomicBool::new(false);
 
@@ -38,22 +35,9 @@ fn registry() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 pub fn remove_all() -> usize {
     let mut reg = registry();
     ENDING.store(true, Ordering::SeqCst);
-    let mut n = reg.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
+    let n = reg.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
     reg.clear();
-    let me = std::process::id();
-    for target in WATCHED.lock().unwrap_or_else(|e| e.into_inner()).iter() {
-        n += remove_temps_of(target, |pid| pid == me);
-    }
     n
-}
-
-/// Makes [`remove_all`] also remove this process's temporary files of
-/// `target` that are named as this module names them but were created by
-/// other code (the bake's per-level spill files, `.{target}.level{d}.{pid}.tmp`),
-/// and removes those of dead processes now.
-pub fn watch_beside(target: &Path) {
-    remove_stale_of(target);
-    WATCHED.lock().unwrap_or_else(|e| e.into_inner()).push(target.to_path_buf());
 }
 
 /// A temporary file's path; dropping it removes the file.
@@ -308,24 +292,6 @@ mod tests {
         }
         assert!(dir.path().join(format!(".m.svo.level2.{dead}.tmp")).is_dir());
         drop(t);
-    }
-
-    #[test]
-    fn watched_targets_lose_temporary_files_made_by_other_code() {
-        let dir = tempfile::tempdir().unwrap();
-        let target = dir.path().join("w.svo");
-        let (me, dead) = (std::process::id(), dead_pid());
-        let mine = dir.path().join(format!(".w.svo.level9.{me}.tmp"));
-        let stale = dir.path().join(format!(".w.svo.level9.{dead}.tmp"));
-        std::fs::write(&mine, b"spill").unwrap();
-        std::fs::write(&stale, b"spill").unwrap();
-        watch_beside(&target);
-        assert!(mine.exists() && !stale.exists(), "a dead process's spill file goes at once");
-        // What remove_all does for a watched target (remove_all itself would
-        // stop every other test in this process from making temporary files).
-        assert_eq!(remove_temps_of(&target, |pid| pid == me), 1);
-        assert!(!mine.exists());
-        WATCHED.lock().unwrap().retain(|t| *t != target);
     }
 
     #[cfg(unix)]
