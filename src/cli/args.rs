@@ -116,12 +116,8 @@ pub(crate) fn parse_vec3(s: &str) -> Result<Vec3, String> {
 /// The field of view, judged: the ends are excluded (0° sees nothing, 180° is
 /// a plane).
 pub(crate) fn parse_fov(s: &str) -> Result<f32, String> {
-    let v = s.trim().parse::<f32>().map_err(|_| format!("expected a number of degrees, got '{s}'"))?;
-    if v > 0.0 && v < 180.0 {
-        Ok(v)
-    } else {
-        Err("must be greater than 0 and less than 180 degrees (0 and 180 themselves are not allowed)".into())
-    }
+    let rule = "must be greater than 0 and less than 180 degrees (0 and 180 themselves are not allowed)";
+    real(s, "degrees", |v| v > 0.0 && v < 180.0, rule)
 }
 
 /// A whole number, negative ones included, so the caller can judge it.
@@ -174,24 +170,30 @@ pub(crate) fn parse_page_size(s: &str) -> Result<u32, String> {
     }
 }
 
-/// `--memory-budget`: megabytes, more than 0.
-pub(crate) fn parse_megabytes(s: &str) -> Result<f64, String> {
-    let v = s.trim().parse::<f64>().map_err(|_| format!("expected a number of MB, got '{s}'"))?;
-    if v.is_finite() && v > 0.0 {
+/// A finite number of `unit`, refused with `rule` unless `ok`.
+fn real<T: std::str::FromStr + Into<f64> + Copy>(
+    s: &str,
+    unit: &str,
+    ok: impl Fn(f64) -> bool,
+    rule: &str,
+) -> Result<T, String> {
+    let v = s.trim().parse::<T>().map_err(|_| format!("expected a number of {unit}, got '{s}'"))?;
+    let x: f64 = v.into();
+    if x.is_finite() && ok(x) {
         Ok(v)
     } else {
-        Err("must be a positive number of MB".into())
+        Err(rule.into())
     }
 }
 
-/// `--fixed-step`: seconds, 0 or more.
+/// `--memory-budget`: megabytes, more than 0.
+pub(crate) fn parse_megabytes(s: &str) -> Result<f64, String> {
+    real(s, "MB", |v| v > 0.0, "must be a positive number of MB")
+}
+
+/// Seconds, 0 or more (`--fixed-step`, `--until-loaded-timeout`).
 pub(crate) fn parse_seconds(s: &str) -> Result<f32, String> {
-    let v = s.trim().parse::<f32>().map_err(|_| format!("expected a number of seconds, got '{s}'"))?;
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err("must be 0 or more seconds".into())
-    }
+    real(s, "seconds", |v| v >= 0.0, "must be 0 or more seconds")
 }
 
 /// `--algo`: the traversal names, each with what it is, for the help.

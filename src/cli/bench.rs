@@ -2,9 +2,9 @@
 //! `bench`), on the bundled bunny (or `--model`) and the generated hairball.
 
 use super::args::{parse_levels, parse_positive, parse_threads};
-use super::{is_svo, load_input, thread_pool, voxelize_mesh, MethodArg};
+use super::{is_svo, load_input, stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressBar;
 use std::path::PathBuf;
 use svocast::bench::{measure, table, Model, Step};
 use svocast::generate::{hairball, HairballOptions};
@@ -80,7 +80,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         models.push(Model::virtualize(name, tree).context("writing the benchmark's scratch .svo")?);
     }
 
-    let bar = timing_bar();
+    let bar = stderr_bar("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}");
     let records = pool.install(|| measure(&models, &a.resolutions, a.frames, threads, |s| show(&bar, s)));
     bar.finish_and_clear();
     let table = table(&models, &records, &a.resolutions);
@@ -97,18 +97,6 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         svocast::bench::chart::draw(path, &records)?;
     }
     Ok(())
-}
-
-/// The timing's progress bar on stderr (drawn only on a terminal, so stdout's
-/// table or JSON is never mixed with it).
-fn timing_bar() -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
-    if let Ok(style) =
-        ProgressStyle::with_template("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}")
-    {
-        bar.set_style(style);
-    }
-    bar
 }
 
 fn show(bar: &ProgressBar, s: Step) {
