@@ -520,9 +520,10 @@ pub fn write_levels<S: LevelSource>(
             Codec::Lz4 => {
                 bytes = lz4_flex::block::compress(&bytes);
                 page_crcs[p] = crc32fast::hash(&bytes);
-                index[p] = (appended, bytes.len() as u32);
+                let at = appended;
+                index[p] = (at, bytes.len() as u32);
                 appended += bytes.len() as u64;
-                appended - bytes.len() as u64
+                at
             }
         };
         f.seek_to(nodes_at + at)?;
@@ -831,13 +832,15 @@ impl SvoFile {
         }
         let h = &self.header;
         if let Some(i) = check_descriptors(r.start, nodes, h.slot_count, h.page_size) {
-            let at = if self.codec == Codec::None {
-                range.start + (i - r.start) * DESC_BYTES
-            } else {
-                range.start
-            };
             let what = format!("node {i} names children outside one page after it");
-            let bytes = if self.codec == Codec::None { at..at + DESC_BYTES } else { range };
+            // Uncompressed, the descriptor's own bytes; compressed, the page's.
+            let bytes = match self.codec {
+                Codec::None => {
+                    let at = range.start + (i - r.start) * DESC_BYTES;
+                    at..at + DESC_BYTES
+                }
+                Codec::Lz4 => range,
+            };
             return Err(damaged(&self.path, what, Some(page), Some(bytes)));
         }
         Ok(())
