@@ -3,17 +3,19 @@
 //! processing of the next one is started ... we only need to have the nodes for
 //! one \[part\] in memory at a time").
 //!
-//! The voxelizer hands out chunks in path-key order; each chunk's subtree is
-//! built bottom-up and its levels below the chunk depth are appended to one
-//! temporary file per level, which keeps every level in path-key order. The
-//! few levels above are built from the chunk roots. The SubspaceLink layout
+//! The voxelizer hands out chunks in path-key order (cubes at any depth, cut
+//! deeper where the surface is dense); [`ChunkedBuild`] builds each chunk's
+//! subtree bottom-up and the nodes above from the chunk roots, and hands
+//! every node below the first chunk depth to one temporary file per level,
+//! which keeps every level in path-key order; the few dozen nodes above stay
+//! in memory. The SubspaceLink layout
 //! then reads each level front to back ([`crate::store::layout::LevelSource`])
 //! while node pages stream into the output. Peak memory is one chunk's subtree
 //! plus the layout's queues, not the hierarchy.
 
 use crate::geom::RootCube;
 use crate::mesh::Mesh;
-use crate::octree::{parent_level, Attributes, BuildNode, Descriptor};
+use crate::octree::{Attributes, BuildNode, ChunkedBuild, Descriptor, LevelSink};
 use crate::store::file::{self, WriteOptions};
 use crate::store::layout::{LayoutError, LevelSource, NodeData};
 use crate::store::SvoError;
@@ -63,10 +65,10 @@ pub enum BuildError {
 /// and attributes.
 const RECORD: usize = 8 + std::mem::size_of::<Descriptor>() + std::mem::size_of::<Attributes>();
 
-/// The levels above the chunk depth in memory (float normals, for the
-/// averages still to come), those below it in spill files (quantised).
+/// The levels down to the first chunk depth in memory (a few dozen nodes),
+/// those below in spill files.
 struct Levels {
-    top: Vec<Vec<(u64, BuildNode)>>,
+    top: Vec<Vec<(u64, NodeData)>>,
     next_top: Vec<usize>,
     readers: Vec<Option<BufReader<File>>>,
 }
@@ -77,7 +79,7 @@ impl LevelSource for Levels {
         if d < self.top.len() {
             let (key, node) = *self.top[d].get(self.next_top[d]).ok_or(LayoutError::Exhausted(depth))?;
             self.next_top[d] += 1;
-            return Ok((node.quantise(), Some(key)));
+            return Ok((node, Some(key)));
         }
         let r = self.readers.get_mut(d).and_then(Option::as_mut).ok_or(LayoutError::Exhausted(depth))?;
         let mut rec = [0u8; RECORD];
@@ -88,6 +90,36 @@ impl LevelSource for Levels {
     }
 }
 
+/// The bake's [`LevelSink`]: quantised nodes, with their keys, to the level's
+/// spill file or, for the top levels, to memory.
+struct Spill<'a, W> {
+    top: Vec<Vec<(u64, NodeData)>>,
+    writers: &'a mut [Option<W>],
+    counts: &'a mut [u64],
+    record: Vec<u8>,
+}
+
+impl<W: Write> LevelSink for Spill<'_, W> {
+    type Error = (usize, std::io::Error);
+    fn node(&mut self, depth: u32, key: u64, node: &BuildNode) -> Result<(), Self::Error> {
+        let d = depth as usize;
+        self.counts[d] += 1;
+        let (desc, attrs) = node.quantise();
+        if d < self.top.len() {
+            self.top[d].push((key, (desc, attrs)));
+            return Ok(());
+        }
+        self.record.clear();
+        self.record.extend_from_slice(&key.to_le_bytes());
+        self.record.extend_from_slice(bytemuck::bytes_of(&desc));
+        self.record.extend_from_slice(bytemuck::bytes_of(&attrs));
+        match self.writers[d].as_mut() {
+            Some(w) => w.write_all(&self.record).map_err(|e| (d, e)),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Voxelizes `mesh` into the `.svo` file `path` (written atomically) without
 /// holding the hierarchy in memory.
 pub fn voxelize_to_file(
@@ -95,6 +127,19 @@ pub fn voxelize_to_file(
     opts: &voxelize::Options,
     path: &Path,
     file_opts: WriteOptions,
+) -> Result<Built, BuildError> {
+    voxelize_to_file_within(mesh, opts, path, file_opts, voxelize::CHUNK_RECORDS)
+}
+
+/// [`voxelize_to_file`] with another chunk budget
+/// ([`voxelize::for_each_chunk_within`]), for tests of the cutting.
+#[doc(hidden)]
+pub fn voxelize_to_file_within(
+    mesh: &Mesh,
+    opts: &voxelize::Options,
+    path: &Path,
+    file_opts: WriteOptions,
+    max_records: u64,
 ) -> Result<Built, BuildError> {
     let levels = opts.levels;
     if levels == 0 || levels > voxelize::MAX_LEVELS {
@@ -122,38 +167,27 @@ pub fn voxelize_to_file(
         |d: usize| spills[d].as_ref().map_or_else(|| path.to_path_buf(), |t| t.path().to_path_buf());
     let spill_err = |d: usize| move |source| BuildError::Spill { path: spill_path(d), source };
     let mut counts = vec![0u64; l + 1];
-    let mut chunk_roots: Vec<(u64, BuildNode)> = Vec::new();
-    let mut bytes = Vec::new();
-    voxelize::for_each_chunk(mesh, opts, |_, _, voxels| -> Result<(), BuildError> {
-        let mut level: Vec<(u64, BuildNode)> = voxels
-            .iter()
-            .map(|v| (v.key, BuildNode { color: v.color, child_mask: 0, normal: v.normal }))
-            .collect();
-        for d in (c + 1..=l).rev() {
-            counts[d] += level.len() as u64;
-            bytes.clear();
-            for (key, node) in &level {
-                let (desc, attrs) = node.quantise();
-                bytes.extend_from_slice(&key.to_le_bytes());
-                bytes.extend_from_slice(bytemuck::bytes_of(&desc));
-                bytes.extend_from_slice(bytemuck::bytes_of(&attrs));
-            }
-            if let Some(w) = writers[d].as_mut() {
-                w.write_all(&bytes).map_err(spill_err(d))?;
-            }
-            level = parent_level(&level);
-        }
-        debug_assert_eq!(level.len(), 1, "a chunk has one root");
-        chunk_roots.extend(level);
-        Ok(())
+    let mut sink = Spill {
+        top: vec![Vec::new(); c + 1],
+        writers: &mut writers,
+        counts: &mut counts,
+        record: Vec::new(),
+    };
+    let mut build = ChunkedBuild::new(levels);
+    let mut any = false;
+    voxelize::for_each_chunk_within(mesh, opts, max_records, |depth, _, voxels| {
+        any = true;
+        build.add_chunk(depth, voxels, &mut sink)
     })
     .map_err(|e| match e {
         ChunkError::Voxelize(v) => BuildError::Voxelize(v),
-        ChunkError::Sink(e) => e,
+        ChunkError::Sink((d, e)) => spill_err(d)(e),
     })?;
-    if chunk_roots.is_empty() {
+    if !any {
         return Err(BuildError::Empty(mesh.source.clone()));
     }
+    build.finish(&mut sink).map_err(|(d, e)| spill_err(d)(e))?;
+    let top = sink.top;
     let mut readers: Vec<Option<BufReader<File>>> = Vec::with_capacity(l + 1);
     for (d, w) in writers.into_iter().enumerate() {
         readers.push(match w {
@@ -164,16 +198,6 @@ pub fn voxelize_to_file(
             }
             None => None,
         });
-    }
-    // The levels above the chunks, from the chunk roots.
-    let mut top = vec![chunk_roots];
-    for d in 0..c {
-        let above = parent_level(&top[d]);
-        top.push(above);
-    }
-    top.reverse();
-    for (d, level) in top.iter().enumerate() {
-        counts[d] = level.len() as u64;
     }
     let mut src = Levels { next_top: vec![0; top.len()], top, readers };
     let root = voxelize::root_cube(mesh);
@@ -209,7 +233,13 @@ mod tests {
             let opts = Options { levels, method, progress: None };
             let (a, b) = (dir.path().join("a.svo"), dir.path().join("b.svo"));
             let fo = WriteOptions { page_size: ps, codec };
+            // The default budget, and a tiny one that cuts chunks to all depths.
             let built = voxelize_to_file(&mesh, &opts, &a, fo).unwrap();
+            let c = dir.path().join("c.svo");
+            let cut = voxelize_to_file_within(&mesh, &opts, &c, fo, 200).unwrap();
+            assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap(), "{levels} levels, cut");
+            assert_eq!(cut.nodes_per_level, built.nodes_per_level);
+            std::fs::remove_file(&c).unwrap();
             let tree = crate::octree::Octree::from_mesh(&mesh, &opts).unwrap();
             let w = file::write_with(&tree, &b, fo).unwrap();
             assert_eq!(built.runtime_bytes, w.runtime_bytes());

@@ -49,6 +49,118 @@ pub fn parent_level(below: &[(u64, BuildNode)]) -> Vec<(u64, BuildNode)> {
     level
 }
 
+/// Where [`ChunkedBuild`] puts each finished node. At every depth the nodes
+/// arrive in path-key order, each with its float normal (for averages still
+/// to come) and child mask.
+pub trait LevelSink {
+    type Error;
+    fn node(&mut self, depth: u32, key: u64, node: &BuildNode) -> Result<(), Self::Error>;
+}
+
+/// The hierarchy of [`build_from_voxels`], built from the voxelizer's chunks
+/// (each a cube of cells, at any depth, visited in path-key order) without
+/// holding more than one chunk's subtree: a chunk's levels below its cell are
+/// finished at once; its root, and the nodes above, wait in one sibling group
+/// per depth (at most eight nodes) until a node of another parent arrives.
+#[derive(Debug)]
+pub struct ChunkedBuild {
+    levels: u32,
+    pending: Vec<Vec<(u64, BuildNode)>>,
+}
+
+impl ChunkedBuild {
+    pub fn new(levels: u32) -> ChunkedBuild {
+        ChunkedBuild { levels, pending: vec![Vec::with_capacity(8); levels as usize + 1] }
+    }
+
+    /// Adds the chunk at `depth` whose leaves are `voxels` (sorted by key,
+    /// unique, all in the chunk's cell, at least one), after every chunk
+    /// before it in path-key order.
+    pub fn add_chunk<S: LevelSink>(
+        &mut self,
+        depth: u32,
+        voxels: &[Voxel],
+        sink: &mut S,
+    ) -> Result<(), S::Error> {
+        // Every node waiting below `depth` lies in an earlier cell at
+        // `depth`, so its group is complete; finishing it first keeps each
+        // depth in key order.
+        for d in (depth + 1..=self.levels).rev() {
+            self.close(d, sink)?;
+        }
+        let mut level: Vec<(u64, BuildNode)> = voxels
+            .iter()
+            .map(|v| (v.key, BuildNode { color: v.color, child_mask: 0, normal: v.normal }))
+            .collect();
+        for d in (depth + 1..=self.levels).rev() {
+            for (key, node) in &level {
+                sink.node(d, *key, node)?;
+            }
+            level = parent_level(&level);
+        }
+        debug_assert_eq!(level.len(), 1, "a chunk has one root");
+        let (key, node) = level[0];
+        self.push(depth, key, node, sink)
+    }
+
+    /// Finishes the nodes still waiting, the root last.
+    pub fn finish<S: LevelSink>(mut self, sink: &mut S) -> Result<(), S::Error> {
+        for d in (0..=self.levels).rev() {
+            self.close(d, sink)?;
+        }
+        Ok(())
+    }
+
+    fn push<S: LevelSink>(
+        &mut self,
+        depth: u32,
+        key: u64,
+        node: BuildNode,
+        sink: &mut S,
+    ) -> Result<(), S::Error> {
+        if self.pending[depth as usize].first().is_some_and(|f| f.0 >> 3 != key >> 3) {
+            self.close(depth, sink)?;
+        }
+        self.pending[depth as usize].push((key, node));
+        Ok(())
+    }
+
+    /// Hands the waiting group at `depth` to `sink` and its parent to the
+    /// depth above.
+    fn close<S: LevelSink>(&mut self, depth: u32, sink: &mut S) -> Result<(), S::Error> {
+        let group = std::mem::take(&mut self.pending[depth as usize]);
+        if group.is_empty() {
+            return Ok(());
+        }
+        for (key, node) in &group {
+            sink.node(depth, *key, node)?;
+        }
+        let parent = (depth > 0).then(|| parent_level(&group)[0]);
+        self.pending[depth as usize] = group;
+        self.pending[depth as usize].clear();
+        match parent {
+            Some((key, node)) => self.push(depth - 1, key, node, sink),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Nodes by depth, quantised as they arrive: the in-memory [`LevelSink`].
+struct MemoryLevels {
+    nodes: Vec<Vec<Descriptor>>,
+    attrs: Vec<Vec<super::Attributes>>,
+}
+
+impl LevelSink for MemoryLevels {
+    type Error = std::convert::Infallible;
+    fn node(&mut self, depth: u32, _key: u64, node: &BuildNode) -> Result<(), Self::Error> {
+        let (d, a) = node.quantise();
+        self.nodes[depth as usize].push(d);
+        self.attrs[depth as usize].push(a);
+        Ok(())
+    }
+}
+
 /// Builds the octree from leaf voxels sorted by key, keys unique. Nodes come out
 /// breadth-first, each level sorted by path key, which puts every node's children
 /// next to each other in child-index order.
@@ -110,8 +222,41 @@ impl Octree {
     /// Voxelizes `mesh` into an octree held in memory, in the root cube
     /// [`voxelize::root_cube`] gives it.
     pub fn from_mesh(mesh: &Mesh, opts: &Options) -> Result<Octree, VoxelizeError> {
-        let leaves = voxelize::voxelize_leaves(mesh, opts)?;
-        Ok(build_from_voxels(voxelize::root_cube(mesh), opts.levels, &leaves))
+        Self::from_mesh_within(mesh, opts, voxelize::CHUNK_RECORDS)
+    }
+
+    /// [`Octree::from_mesh`] with another chunk budget
+    /// ([`voxelize::for_each_chunk_within`]), for tests of the cutting.
+    #[doc(hidden)]
+    pub fn from_mesh_within(mesh: &Mesh, opts: &Options, max_records: u64) -> Result<Octree, VoxelizeError> {
+        // Chunk by chunk, so that memory is the tree's own 12 bytes a node and
+        // one chunk's, not every leaf and level at once (issue 15, row 13).
+        let l = opts.levels as usize + 1;
+        let mut sink = MemoryLevels { nodes: vec![Vec::new(); l], attrs: vec![Vec::new(); l] };
+        let mut build = ChunkedBuild::new(opts.levels);
+        let mut any = false;
+        voxelize::for_each_chunk_within(mesh, opts, max_records, |depth, _, voxels| {
+            any = true;
+            build.add_chunk(depth, voxels, &mut sink)
+        })
+        .map_err(|e| match e {
+            voxelize::ChunkError::Voxelize(v) => v,
+            voxelize::ChunkError::Sink(never) => match never {},
+        })?;
+        let root = voxelize::root_cube(mesh);
+        if !any {
+            return Ok(build_from_voxels(root, opts.levels, &[]));
+        }
+        let Ok(()) = build.finish(&mut sink);
+        let nodes_per_level: Vec<u64> = sink.nodes.iter().map(|l| l.len() as u64).collect();
+        let total = nodes_per_level.iter().sum::<u64>() as usize;
+        let (mut nodes, mut attrs) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for (n, a) in sink.nodes.into_iter().zip(sink.attrs) {
+            nodes.extend_from_slice(&n);
+            attrs.extend_from_slice(&a);
+        }
+        link_breadth_first(&mut nodes);
+        Ok(Octree { root, levels: opts.levels, nodes, attrs, nodes_per_level })
     }
 
     /// Every slot's (depth, integer cell at that depth), by walking the
@@ -219,5 +364,32 @@ mod tests {
         }
         assert!(named[0] == 0 && named[1..].iter().all(|&k| k == 1), "each node has one parent");
         assert_eq!(*t.nodes_per_level.last().unwrap(), 16);
+    }
+
+    /// The chunk-by-chunk build (issue 15, row 13) gives the tree of the
+    /// all-leaves build bit for bit, with first-depth chunks and with chunks
+    /// cut as deep as a tiny budget makes them (any depth, mixed in one tree).
+    #[test]
+    fn the_chunked_build_equals_the_whole_one() {
+        let mesh = Mesh::bundled();
+        for (levels, method) in [
+            (7, voxelize::Method::Conservative),
+            (6, voxelize::Method::Subdivide),
+            (1, voxelize::Method::Conservative),
+        ] {
+            let opts = Options { levels, method, progress: None };
+            let leaves = voxelize::voxelize_leaves(&mesh, &opts).unwrap();
+            let whole = build_from_voxels(voxelize::root_cube(&mesh), levels, &leaves);
+            for budget in [u64::MAX, voxelize::CHUNK_RECORDS, 300, 1] {
+                let t = Octree::from_mesh_within(&mesh, &opts, budget).unwrap();
+                assert_eq!(t.nodes_per_level, whole.nodes_per_level, "{levels} levels, budget {budget}");
+                assert!(
+                    bytemuck::cast_slice::<_, u8>(&t.nodes) == bytemuck::cast_slice::<_, u8>(&whole.nodes)
+                );
+                assert!(
+                    bytemuck::cast_slice::<_, u8>(&t.attrs) == bytemuck::cast_slice::<_, u8>(&whole.attrs)
+                );
+            }
+        }
     }
 }

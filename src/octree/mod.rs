@@ -6,7 +6,7 @@
 mod build;
 mod node;
 
-pub use build::{average, build_from_voxels, parent_level};
+pub use build::{average, build_from_voxels, parent_level, ChunkedBuild, LevelSink};
 pub use node::{Attributes, BuildNode, Descriptor, NodeStore, NODE_BYTES};
 
 use crate::geom::RootCube;

@@ -48,9 +48,14 @@
 //! 6 levels on), each chunk voxelizes only the triangles whose bounds reach it
 //! and keeps only its own voxels; a chunk's path keys form one contiguous range,
 //! so the chunks, visited in key order, concatenate into the sorted output.
-//! Within a chunk triangles are processed in parallel (rayon) into 16-byte
-//! (key, triangle, colour) records, sorted, and reduced. Peak memory is the
-//! output plus the biggest chunk's records.
+//! A chunk whose triangles would make more than [`CHUNK_RECORDS`] records (an
+//! upper bound from each triangle's bounds, area and perimeter) is cut into its
+//! eight children, again and again where needed, so no chunk is ever larger
+//! than that whatever the mesh or the depth. Within a chunk triangles are
+//! processed in parallel (rayon) into 16-byte (key, triangle, colour) records,
+//! sorted, and reduced. Peak memory is the consumer's (all leaves for
+//! [`voxelize_leaves`], one chunk's subtree for the file writer) plus one
+//! chunk's records.
 
 // Per-axis index loops over [x, y, z] arrays read better than zipped iterators.
 #![allow(clippy::needless_range_loop)]
@@ -235,7 +240,7 @@ fn voxelize_leaves_with(
     stop: subdivide::Stop,
 ) -> Result<Vec<Voxel>, VoxelizeError> {
     let mut out: Vec<Voxel> = Vec::new();
-    for_each_chunk_with(mesh, opts, stop, |_, _, voxels| {
+    for_each_chunk_with(mesh, opts, stop, CHUNK_RECORDS, |_, _, voxels| {
         out.extend_from_slice(voxels);
         Ok::<(), std::convert::Infallible>(())
     })
@@ -253,28 +258,97 @@ pub enum ChunkError<E> {
     Sink(E),
 }
 
-/// The chunk depth the voxelizer splits space at: 8^depth spatial chunks.
+/// The shallowest chunk depth: space is first cut into 8^depth chunks. A
+/// chunk whose triangles would make more than [`CHUNK_RECORDS`] records is cut
+/// again, so a chunk may lie deeper than this.
 pub fn chunk_depth(levels: u32) -> u32 {
     (levels / 3).min(2)
 }
 
+/// The most records one chunk is expected to make before it is cut into its
+/// eight children (issue 15, row 13: with chunks fixed at depth 2, a mesh
+/// spanning the root at 16 levels put billions of records in one chunk). At 16
+/// bytes a record, and a copy while sorting, a chunk then needs about 130 MB,
+/// whatever the mesh and the depth; the 10-level dragon is never cut deeper.
+pub const CHUNK_RECORDS: u64 = 1 << 22;
+
 /// Voxelizes `mesh` one spatial chunk at a time, in path-key order, handing
-/// each chunk's sorted, unique leaf voxels (with the chunk's cell at
-/// [`chunk_depth`]) to `sink`; so that a consumer such as the file writer
-/// never needs every leaf at once.
+/// each chunk's sorted, unique leaf voxels (with the chunk's depth and cell at
+/// that depth: at least [`chunk_depth`], deeper where the surface is dense) to
+/// `sink`; so that a consumer such as the file writer never needs every leaf
+/// at once. The chunks' cells are disjoint and together hold every voxel.
 pub fn for_each_chunk<E>(
     mesh: &Mesh,
     opts: &Options,
     sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
 ) -> Result<(), ChunkError<E>> {
-    for_each_chunk_with(mesh, opts, subdivide::Stop::Thesis, sink)
+    for_each_chunk_with(mesh, opts, subdivide::Stop::Thesis, CHUNK_RECORDS, sink)
+}
+
+/// [`for_each_chunk`] with another chunk budget, for tests of the cutting.
+#[doc(hidden)]
+pub fn for_each_chunk_within<E>(
+    mesh: &Mesh,
+    opts: &Options,
+    max_records: u64,
+    sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
+) -> Result<(), ChunkError<E>> {
+    for_each_chunk_with(mesh, opts, subdivide::Stop::Thesis, max_records, sink)
+}
+
+/// What every chunk of one voxelization shares.
+struct Run<'a, F> {
+    mesh: &'a Mesh,
+    opts: &'a Options,
+    stop: subdivide::Stop,
+    grid: Grid,
+    varying: bool,
+    normals: Vec<Vec3>,
+    max_records: u64,
+    /// Triangle visits done, for the progress listener; `total` of them.
+    done: AtomicU64,
+    total: u64,
+    out: Vec<Voxel>,
+    sink: F,
+}
+
+/// The leaf cells triangle `t`'s bounds reach (the candidates of both
+/// methods), per axis.
+fn tri_cells(grid: &Grid, mesh: &Mesh, t: usize) -> [(u32, u32); 3] {
+    let p = grid.triangle(mesh, t);
+    let lo = p[0].min(p[1]).min(p[2]);
+    let hi = p[0].max(p[1]).max(p[2]);
+    [0, 1, 2].map(|k| cell_range(lo[k], hi[k], 0, grid.n - 1).unwrap_or((0, 0)))
+}
+
+/// An upper bound on the voxels triangle `t` marks inside `region` (a cube of
+/// `side` cells): the cells of its bounds there, no more than a plane can
+/// cross in such a cube, and no more than its area and perimeter reach (the
+/// cells meeting a triangle lie in its Minkowski sum with a 2-voxel cube).
+fn tri_estimate(grid: &Grid, mesh: &Mesh, t: usize, region: &Region, side: f64) -> f64 {
+    let r = tri_cells(grid, mesh, t);
+    let mut boxed = 1.0f64;
+    for k in 0..3 {
+        let (a, b) = (r[k].0.max(region.lo[k]), r[k].1.min(region.hi[k]));
+        if a > b {
+            return 0.0;
+        }
+        boxed *= (b - a + 1) as f64;
+    }
+    let p = grid.triangle(mesh, t);
+    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+    let perimeter = (p[1] - p[0]).length() + (p[2] - p[1]).length() + (p[0] - p[2]).length();
+    let reach = 3.5 * area + 4.0 * perimeter + 8.0;
+    let plane = 2.0 * (side + 2.0) * (side + 2.0);
+    boxed.min(reach).min(plane)
 }
 
 fn for_each_chunk_with<E>(
     mesh: &Mesh,
     opts: &Options,
     stop: subdivide::Stop,
-    mut sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
+    max_records: u64,
+    sink: impl FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>,
 ) -> Result<(), ChunkError<E>> {
     if opts.levels == 0 || opts.levels > MAX_LEVELS {
         return Err(ChunkError::Voxelize(VoxelizeError::Levels(opts.levels)));
@@ -283,10 +357,8 @@ fn for_each_chunk_with<E>(
         return Ok(());
     }
     let grid = Grid::new(mesh, opts.levels);
-    let varying = mesh.has_varying_color();
-    let normals: Vec<Vec3> = (0..mesh.triangles.len()).into_par_iter().map(|t| mesh.face_normal(t)).collect();
 
-    // Spatial chunks, in path-key order.
+    // The first chunks, in path-key order, and the triangles reaching each.
     let depth = chunk_depth(opts.levels);
     let shift = opts.levels - depth;
     let side = 1u32 << depth;
@@ -302,14 +374,7 @@ fn for_each_chunk_with<E>(
     let index_of = |c: [u32; 3]| ((c[0] * side + c[1]) * side + c[2]) as usize;
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); chunks.len()];
     for t in 0..mesh.triangles.len() {
-        let p = grid.triangle(mesh, t);
-        let lo = p[0].min(p[1]).min(p[2]);
-        let hi = p[0].max(p[1]).max(p[2]);
-        let mut r = [(0u32, 0u32); 3];
-        for k in 0..3 {
-            let (a, b) = cell_range(lo[k], hi[k], 0, grid.n - 1).unwrap_or((0, 0));
-            r[k] = (a >> shift, b >> shift);
-        }
+        let r = tri_cells(&grid, mesh, t).map(|(a, b)| (a >> shift, b >> shift));
         for x in r[0].0..=r[0].1 {
             for y in r[1].0..=r[1].1 {
                 for z in r[2].0..=r[2].1 {
@@ -320,22 +385,73 @@ fn for_each_chunk_with<E>(
     }
 
     let total: u64 = bins.iter().map(|b| b.len() as u64).sum();
-    let done = AtomicU64::new(0);
-    let report = |n: u64| {
-        if let Some(p) = &opts.progress {
-            (p.0)(done.fetch_add(n, Ordering::Relaxed) + n, total);
-        }
+    let mut run = Run {
+        mesh,
+        opts,
+        stop,
+        grid,
+        varying: mesh.has_varying_color(),
+        normals: (0..mesh.triangles.len()).into_par_iter().map(|t| mesh.face_normal(t)).collect(),
+        max_records,
+        done: AtomicU64::new(0),
+        total,
+        out: Vec::new(),
+        sink,
     };
-    report(0);
-
-    let mut out: Vec<Voxel> = Vec::new();
+    run.report(0.0);
+    let mut reached = 0u64;
     for &(_, c) in &chunks {
-        out.clear();
-        let tris = &bins[index_of(c)];
+        let tris = std::mem::take(&mut bins[index_of(c)]);
         if tris.is_empty() {
             continue;
         }
-        let region = Region { lo: c.map(|v| v << shift), hi: c.map(|v| ((v + 1) << shift) - 1) };
+        reached += tris.len() as u64;
+        let weight = tris.len() as f64;
+        run.chunk(depth, c, tris, weight)?;
+        // Cut chunks report fractions of their visits; settle the rounding.
+        run.done.fetch_max(reached, Ordering::Relaxed);
+        run.report(0.0);
+    }
+    Ok(())
+}
+
+/// Tells the progress listener, if any, of `visits` more triangle visits.
+fn report(opts: &Options, done: &AtomicU64, total: u64, visits: f64) {
+    if let Some(p) = &opts.progress {
+        let n = visits.round() as u64;
+        (p.0)((done.fetch_add(n, Ordering::Relaxed) + n).min(total), total);
+    }
+}
+
+impl<E, F: FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>> Run<'_, F> {
+    fn report(&self, visits: f64) {
+        report(self.opts, &self.done, self.total, visits);
+    }
+
+    /// Voxelizes the chunk at `cell` (depth `depth`) from the triangles
+    /// reaching it, or cuts it into its children if it would make too many
+    /// records; `weight` is its share of the progress total.
+    fn chunk(
+        &mut self,
+        depth: u32,
+        cell: [u32; 3],
+        tris: Vec<u32>,
+        weight: f64,
+    ) -> Result<(), ChunkError<E>> {
+        let levels = self.opts.levels;
+        let shift = levels - depth;
+        let region = Region { lo: cell.map(|v| v << shift), hi: cell.map(|v| ((v + 1) << shift) - 1) };
+        if depth < levels {
+            let side = (1u64 << shift) as f64;
+            let estimate: f64 =
+                tris.iter().map(|&t| tri_estimate(&self.grid, self.mesh, t as usize, &region, side)).sum();
+            if estimate > self.max_records as f64 {
+                return self.cut(depth, cell, tris, weight);
+            }
+        }
+        let (grid, mesh, varying, stop, opts) = (&self.grid, self.mesh, self.varying, self.stop, self.opts);
+        let (done, total) = (&self.done, self.total);
+        let scale = weight / tris.len() as f64;
         let parts: Vec<Vec<Rec>> = tris
             .par_chunks(256)
             .map_init(subdivide::Scratch::default, |scratch, part| {
@@ -344,30 +460,70 @@ fn for_each_chunk_with<E>(
                     let t = t as usize;
                     match opts.method {
                         Method::Conservative => {
-                            conservative::triangle(&grid, mesh, t, &region, varying, &mut recs)
+                            conservative::triangle(grid, mesh, t, &region, varying, &mut recs)
                         }
                         Method::Subdivide => {
-                            subdivide::triangle(&grid, mesh, t, &region, varying, stop, scratch, &mut recs)
+                            subdivide::triangle(grid, mesh, t, &region, varying, stop, scratch, &mut recs)
                         }
                     }
                 }
-                report(part.len() as u64);
+                report(opts, done, total, part.len() as f64 * scale);
                 recs
             })
             .collect();
+        drop(tris);
         let mut recs: Vec<Rec> = Vec::with_capacity(parts.iter().map(|p| p.len()).sum());
         for p in parts {
             recs.extend_from_slice(&p);
         }
         // (key, tri) order makes the float sums, and so the output, deterministic.
         recs.par_sort_unstable_by_key(|r| (r.key, r.tri));
-        merge(&recs, &normals, &mut out);
+        let mut out = std::mem::take(&mut self.out);
+        out.clear();
+        merge(&recs, &self.normals, &mut out);
         drop(recs);
-        if !out.is_empty() {
-            sink(depth, c, &out).map_err(ChunkError::Sink)?;
-        }
+        let sent =
+            if out.is_empty() { Ok(()) } else { (self.sink)(depth, cell, &out).map_err(ChunkError::Sink) };
+        self.out = out;
+        sent
     }
-    Ok(())
+
+    /// [`Run::chunk`] on each of `cell`'s eight children in path-key order,
+    /// with the triangles reaching each (found one child at a time, so that
+    /// the lists held are at most one per depth).
+    fn cut(&mut self, depth: u32, cell: [u32; 3], tris: Vec<u32>, weight: f64) -> Result<(), ChunkError<E>> {
+        let shift = self.opts.levels - depth - 1;
+        let mut kids: Vec<(u64, [u32; 3])> = (0..8u32)
+            .map(|i| {
+                let c = [2 * cell[0] + (i >> 2 & 1), 2 * cell[1] + (i >> 1 & 1), 2 * cell[2] + (i & 1)];
+                (path_key(c[0], c[1], c[2], depth + 1), c)
+            })
+            .collect();
+        kids.sort_unstable_by_key(|k| k.0);
+        let reaches = |r: &[(u32, u32); 3], c: [u32; 3]| {
+            (0..3).all(|k| r[k].0 >> shift <= c[k] && c[k] <= r[k].1 >> shift)
+        };
+        let mut counts = [0u64; 8];
+        for &t in &tris {
+            let r = tri_cells(&self.grid, self.mesh, t as usize);
+            for (n, &(_, c)) in counts.iter_mut().zip(&kids) {
+                *n += reaches(&r, c) as u64;
+            }
+        }
+        let visits: u64 = counts.iter().sum();
+        for (i, &(_, c)) in kids.iter().enumerate() {
+            if counts[i] == 0 {
+                continue;
+            }
+            let mine: Vec<u32> = tris
+                .iter()
+                .copied()
+                .filter(|&t| reaches(&tri_cells(&self.grid, self.mesh, t as usize), c))
+                .collect();
+            self.chunk(depth + 1, c, mine, weight * counts[i] as f64 / visits as f64)?;
+        }
+        Ok(())
+    }
 }
 
 /// Reduces records sorted by (key, tri) into voxels appended to `out`.
@@ -403,5 +559,84 @@ fn merge(recs: &[Rec], normals: &[Vec3], out: &mut Vec<Voxel>) {
             first.unwrap_or(Vec3::Z)
         };
         out.push(Voxel { key, color, normal: normal.to_array() });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sheet across the whole root cube (two triangles, tilted so that it
+    /// crosses every axis), plus a small triangle in one corner to set the
+    /// bounds: the mesh of issue 15 row 13, where one first-depth chunk holds a
+    /// quarter of a plane of leaves.
+    fn sheet() -> Mesh {
+        let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        Mesh {
+            source: "sheet".into(),
+            positions: vec![
+                p(0.0, 0.0, 0.2),
+                p(1.0, 0.0, 0.5),
+                p(1.0, 1.0, 0.8),
+                p(0.0, 1.0, 0.5),
+                p(0.0, 0.0, 1.0),
+                p(0.01, 0.0, 1.0),
+                p(0.0, 0.01, 1.0),
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3], [4, 5, 6]],
+            ..Default::default()
+        }
+    }
+
+    fn chunks(mesh: &Mesh, opts: &Options, budget: u64) -> Vec<(u32, [u32; 3], Vec<Voxel>)> {
+        let mut out = Vec::new();
+        for_each_chunk_within(mesh, opts, budget, |d, c, v| {
+            out.push((d, c, v.to_vec()));
+            Ok::<(), std::convert::Infallible>(())
+        })
+        .unwrap();
+        out
+    }
+
+    /// Issue 15, row 13: chunks were fixed at depth 2, so their size grew with
+    /// 4^levels. Cut by their estimated records, no chunk exceeds the budget,
+    /// and the leaves are those of one uncut pass, in the same order.
+    #[test]
+    fn chunks_are_cut_to_the_budget_and_keep_the_output() {
+        let mesh = sheet();
+        for method in [Method::Conservative, Method::Subdivide] {
+            let opts = Options { levels: 8, method, progress: None };
+            let whole: Vec<Voxel> = chunks(&mesh, &opts, u64::MAX).into_iter().flat_map(|c| c.2).collect();
+            assert!(whole.len() > 65_000, "a plane of leaves: {}", whole.len());
+            let budget = 2_000;
+            let first = chunks(&mesh, &opts, u64::MAX).iter().map(|c| c.2.len()).max().unwrap();
+            assert!(first as u64 > budget, "uncut, a first-depth chunk has {first} voxels");
+            let cut = chunks(&mesh, &opts, budget);
+            let biggest = cut.iter().map(|c| c.2.len()).max().unwrap();
+            assert!(biggest as u64 <= budget, "{method:?}: a chunk of {biggest} voxels");
+            assert!(cut.iter().any(|c| c.0 > chunk_depth(8)), "some chunks lie deeper");
+            // Each chunk's voxels lie in its cell.
+            for (d, c, v) in &cut {
+                let shift = 3 * (8 - d);
+                let cell_key = path_key(c[0], c[1], c[2], *d);
+                assert!(v.iter().all(|x| x.key >> shift == cell_key), "{method:?}: voxel outside its chunk");
+            }
+            let joined: Vec<Voxel> = cut.into_iter().flat_map(|c| c.2).collect();
+            assert_eq!(joined, whole, "{method:?}");
+        }
+    }
+
+    /// The progress listener still counts up to its total exactly once cut.
+    #[test]
+    fn progress_reaches_its_total_when_chunks_are_cut() {
+        let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let s = seen.clone();
+        let progress = Progress::new(move |done, total| s.lock().unwrap().push((done, total)));
+        let opts = Options { levels: 8, method: Method::Conservative, progress: Some(progress) };
+        chunks(&sheet(), &opts, 2_000);
+        let seen = seen.lock().unwrap();
+        let total = seen[0].1;
+        assert!(seen.iter().all(|&(d, t)| t == total && d <= total));
+        assert_eq!(seen.iter().map(|s| s.0).max(), Some(total));
     }
 }
