@@ -326,19 +326,48 @@ fn the_viewer_opens_where_render_looks() {
         args.extend(camera);
         render(dir.path(), &args);
         let (v, r) = (rgb(&dir.path().join("view.png")), rgb(&dir.path().join("render.png")));
-        let bg = [24, 26, 32];
-        let (vb, rb) = (model_box(&v, bg), model_box(&r, bg));
-        // The viewer keeps its camera as eye, yaw and pitch: the same view up
-        // to rounding, which may move an edge pixel.
-        let near = |a: u32, b: u32| a.abs_diff(b) <= 1;
-        assert!(
-            near(vb.0, rb.0) && near(vb.1, rb.1) && near(vb.2, rb.2) && near(vb.3, rb.3),
-            "{camera:?}: view {vb:?}, render {rb:?}"
-        );
-        let differ = differing_pixels(&v, &r);
-        assert!(differ < 320 * 240 / 100, "{camera:?}: {differ} pixels differ");
+        let vb = assert_same_view(&v, &r, &format!("{camera:?}"));
         if camera.is_empty() {
             assert!(vb.0 > 0 && vb.1 > 0 && vb.2 < 319 && vb.3 < 239, "the whole model in view: {vb:?}");
         }
     }
+}
+
+/// The viewer's picture is render's up to rounding: the viewer keeps its camera
+/// as eye, yaw and pitch, which may move an edge pixel. Returns the model's box.
+fn assert_same_view(v: &image::RgbImage, r: &image::RgbImage, what: &str) -> (u32, u32, u32, u32) {
+    let bg = [24, 26, 32];
+    let (vb, rb) = (model_box(v, bg), model_box(r, bg));
+    let near = |a: u32, b: u32| a.abs_diff(b) <= 1;
+    assert!(
+        near(vb.0, rb.0) && near(vb.1, rb.1) && near(vb.2, rb.2) && near(vb.3, rb.3),
+        "{what}: view {vb:?}, render {rb:?}"
+    );
+    let differ = differing_pixels(v, r);
+    let (w, h) = v.dimensions();
+    assert!(differ < (w * h / 100) as usize, "{what}: {differ} pixels differ");
+    vb
+}
+
+#[test]
+fn a_scripted_camera_jump_shows_what_render_shows_from_there() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let (eye, target) = ("-0.05,0.12,0.2", "0.02,0.08,-0.01");
+    let script = format!(
+        "frames 2\nscreenshot before.png\ncamera {eye} {target}\nframes 2\nscreenshot after.png\nquit\n"
+    );
+    std::fs::write(dir.path().join("s.txt"), script).unwrap();
+    let size = ["--levels", "8", "--width", "320", "--height", "240"];
+    let mut args = vec!["--stop-depth", "8", "--script", "s.txt"];
+    args.extend(size);
+    let o = view(Some(&x.display), dir.path(), &args);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut args = vec!["-o", "render.png", "--eye", eye, "--target", target];
+    args.extend(size);
+    render(dir.path(), &args);
+    let (before, after) = (rgb(&dir.path().join("before.png")), rgb(&dir.path().join("after.png")));
+    assert!(differing_pixels(&before, &after) > 320 * 240 / 10, "the jump changes the picture");
+    let b = assert_same_view(&after, &rgb(&dir.path().join("render.png")), "after the jump");
+    assert!(b.2 > b.0 && b.3 > b.1, "the model in view after the jump: {b:?}");
 }

@@ -11,6 +11,9 @@ use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
 use svocast::traverse::Algo;
 use svocast::voxelize::MAX_LEVELS;
 
+/// `X,Y,Z`, as viewer scripts' `camera` command takes it too.
+pub(crate) use svocast::geom::parse_vec3;
+
 /// Largest `--page-size`, in nodes: the largest page the page store reads
 /// (2^30 once asked the writer for a 16 GiB buffer).
 pub(crate) use svocast::store::layout::MAX_PAGE_SIZE;
@@ -99,18 +102,6 @@ fn degenerate(eye: Vec3, target: Vec3, up: Vec3, target_is: &str) -> Result<()> 
 /// A point or direction as `--eye` and its kin take it.
 pub(crate) fn show(v: Vec3) -> String {
     format!("{},{},{}", v.x, v.y, v.z)
-}
-
-/// `X,Y,Z`: three finite numbers, commas between.
-pub(crate) fn parse_vec3(s: &str) -> Result<Vec3, String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let v: Option<Vec<f32>> = parts.iter().map(|p| p.parse::<f32>().ok().filter(|c| c.is_finite())).collect();
-    match v.as_deref() {
-        Some(&[x, y, z]) => Ok(Vec3::new(x, y, z)),
-        _ => Err(format!(
-            "expected three finite numbers X,Y,Z with commas between, such as 0,1.5,-2; got '{s}'"
-        )),
-    }
 }
 
 /// The field of view, judged: the ends are excluded (0° sees nothing, 180° is

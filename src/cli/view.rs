@@ -42,7 +42,7 @@ pub(crate) struct ViewArgs {
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
     /// Run the commands in FILE (frames N, key NAME, hold NAME[+NAME] N,
-    /// screenshot PATH, quit), then exit.
+    /// screenshot PATH, camera EYE TARGET, quit), then exit.
     #[arg(long, value_name = "FILE", long_help = script_help())]
     script: Option<PathBuf>,
     /// Cap on resident node data in MB when streaming an .svo [default: room for the whole file].
@@ -64,11 +64,13 @@ pub(crate) struct ViewArgs {
 fn script_help() -> String {
     format!(
         "Run the commands in FILE, one a line, then exit:\n  \
-         frames N         render N frames\n  \
-         key NAME         press and release a key\n  \
-         hold NAME N      hold a key down for N frames; NAME+NAME holds several\n  \
-         screenshot PATH  save the frame on screen (.png, .jpg or .jpeg)\n  \
-         quit             exit 0\n\
+         frames N           render N frames\n  \
+         key NAME           press and release a key\n  \
+         hold NAME N        hold a key down for N frames; NAME+NAME holds several\n  \
+         screenshot PATH    save the frame on screen (.png, .jpg or .jpeg)\n  \
+         camera EYE TARGET  jump to EYE looking at TARGET, each X,Y,Z as --eye takes it\n                     \
+         (no spaces); the up vector and field of view stay\n  \
+         quit               exit 0\n\
          # starts a comment. Key names, in any case: {}.",
         viewer::script::key_names_help()
     )

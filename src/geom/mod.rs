@@ -69,6 +69,19 @@ pub fn unit_or_zero(v: Vec3) -> Vec3 {
     }
 }
 
+/// A point or direction written `X,Y,Z`: three finite numbers, commas between
+/// (`--eye`, `--target`, `--up`, and a viewer script's `camera`).
+pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let v: Option<Vec<f32>> = parts.iter().map(|p| p.parse::<f32>().ok().filter(|c| c.is_finite())).collect();
+    match v.as_deref() {
+        Some(&[x, y, z]) => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!(
+            "expected three finite numbers X,Y,Z with commas between, such as 0,1.5,-2; got '{s}'"
+        )),
+    }
+}
+
 /// The length of `v` without underflow or overflow on the way (see [`unit()`]).
 pub fn length(v: Vec3) -> f32 {
     let m = v.abs().max_element();

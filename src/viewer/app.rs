@@ -338,6 +338,7 @@ impl Script {
                     write_png(&p, w, h, pixels)?;
                     eprintln!("saved {}", p.display());
                 }
+                Command::Camera { eye, target } => ctl.look_at(eye, target),
                 Command::Quit => return Ok(false),
             }
         }

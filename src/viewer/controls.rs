@@ -81,11 +81,10 @@ impl Controls {
         let (back, _, up) = view_basis(start.up);
         let ahead = -back;
         let side = ahead.cross(up);
-        let f = start.forward();
         let mut c = Controls {
             eye: start.eye,
-            yaw: f.dot(side).atan2(f.dot(ahead)),
-            pitch: f.dot(up).clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH),
+            yaw: 0.0,
+            pitch: 0.0,
             fov_deg: start.fov_deg,
             stop_depth: levels,
             levels,
@@ -99,8 +98,25 @@ impl Controls {
             side,
             root,
         };
-        c.yaw = c.yaw.rem_euclid(std::f32::consts::TAU);
+        c.aim(start.forward());
         c
+    }
+
+    /// Jumps to `eye`, looking at `target` (a script's `camera`), keeping the
+    /// up vector and field of view. A target straight above or below the eye
+    /// is looked at as nearly as the pitch limit allows.
+    pub fn look_at(&mut self, eye: Vec3, target: Vec3) {
+        self.eye = eye;
+        let f = crate::geom::unit_or_zero(target - eye);
+        if f != Vec3::ZERO {
+            self.aim(f);
+        }
+    }
+
+    /// Yaw and pitch to look along the unit vector `f`.
+    fn aim(&mut self, f: Vec3) {
+        self.yaw = f.dot(self.side).atan2(f.dot(self.ahead)).rem_euclid(std::f32::consts::TAU);
+        self.pitch = f.dot(self.up).clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
     }
 
     pub fn forward(&self) -> Vec3 {
@@ -244,6 +260,23 @@ mod tests {
         let mut l = c.clone();
         l.step(&[Key::Right], 0.1, (0.0, 0.0), 240);
         assert!(l.yaw != c.yaw && l.eye == c.eye);
+    }
+
+    #[test]
+    fn look_at_jumps_and_aims_at_the_target() {
+        let mut c = controls();
+        let (eye, target) = (Vec3::new(0.5, 1.5, -3.0), Vec3::new(1.2, 0.9, 1.1));
+        c.look_at(eye, target);
+        let cam = c.camera(320, 240);
+        assert_eq!(cam.eye, eye);
+        assert!((cam.forward() - (target - eye).normalize()).length() < 1e-5);
+        // Straight down: as far down as the pitch limit goes.
+        c.look_at(Vec3::new(1.0, 5.0, 1.0), Vec3::new(1.0, 0.0, 1.0));
+        assert_eq!(c.pitch, -MAX_PITCH);
+        // No direction: the eye moves, the view direction stays.
+        let f = c.forward();
+        c.look_at(Vec3::ONE, Vec3::ONE);
+        assert_eq!((c.eye, c.forward()), (Vec3::ONE, f));
     }
 
     #[test]

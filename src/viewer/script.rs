@@ -3,17 +3,23 @@
 //!
 //! ```text
 //! # comment
-//! frames N          render N frames
-//! key NAME          press and release a key (W, Minus, 1, Esc; any case)
-//! hold NAME N       hold a key down for N frames (a fly-through); NAME+NAME holds several
-//! screenshot PATH   save the frame on screen (.png, .jpg or .jpeg)
-//! quit              exit 0
+//! frames N           render N frames
+//! key NAME           press and release a key (W, Minus, 1, Esc; any case)
+//! hold NAME N        hold a key down for N frames (a fly-through); NAME+NAME holds several
+//! screenshot PATH    save the frame on screen (.png, .jpg or .jpeg)
+//! camera EYE TARGET  jump to EYE looking at TARGET, each X,Y,Z as --eye takes it
+//!                    (no spaces); the up vector and field of view stay
+//! quit               exit 0
 //! ```
+//!
+//! A `camera` jump takes effect from the next frame, as a key press does.
 //!
 //! Key names are minifb's `Key` names or the friendlier aliases in [`ALIASES`],
 //! in any case; [`key_names_help`] lists them all.
 
+use crate::geom::parse_vec3;
 use crate::render::ImageFormat;
+use glam::Vec3;
 use minifb::Key;
 use std::path::{Path, PathBuf};
 
@@ -36,6 +42,11 @@ pub enum Command {
     Key(Key),
     Hold(Vec<Key>, u32),
     Screenshot(PathBuf),
+    /// Jump to `eye`, looking at `target`.
+    Camera {
+        eye: Vec3,
+        target: Vec3,
+    },
     Quit,
 }
 
@@ -91,13 +102,26 @@ fn parse_line(line: &str) -> Result<Command, Problem> {
             }
             Command::Screenshot(path)
         }
-        ("quit", []) => Command::Quit,
-        ("frames" | "key" | "hold" | "screenshot" | "quit", _) => {
-            return Err(Problem(
-                "wrong arguments (frames N, key NAME, hold NAME N, screenshot PATH, quit)".into(),
-            ))
+        ("camera", [e, t]) => {
+            let point = |s: &str, what: &str| parse_vec3(s).map_err(|e| Problem(format!("{what}: {e}")));
+            let (eye, target) = (point(e, "the eye")?, point(t, "the target")?);
+            if crate::geom::unit_or_zero(target - eye) == Vec3::ZERO {
+                return Err(Problem(
+                    "the eye and the target are the same point: no direction to look in".into(),
+                ));
+            }
+            Command::Camera { eye, target }
         }
-        _ => return Err(Problem(format!("unknown command '{verb}' (frames, key, hold, screenshot, quit)"))),
+        ("quit", []) => Command::Quit,
+        ("frames" | "key" | "hold" | "screenshot" | "camera" | "quit", _) => return Err(Problem(
+            "wrong arguments (frames N, key NAME, hold NAME N, screenshot PATH, camera X,Y,Z X,Y,Z, quit)"
+                .into(),
+        )),
+        _ => {
+            return Err(Problem(format!(
+                "unknown command '{verb}' (frames, key, hold, screenshot, camera, quit)"
+            )))
+        }
     })
 }
 
@@ -220,6 +244,24 @@ mod tests {
                 Command::Quit
             ]
         );
+    }
+
+    #[test]
+    fn camera_takes_an_eye_and_a_target() {
+        assert_eq!(
+            parse("camera 0.5,-1,2e-1 0,0.1,0\n").unwrap(),
+            vec![Command::Camera { eye: Vec3::new(0.5, -1.0, 0.2), target: Vec3::new(0.0, 0.1, 0.0) }]
+        );
+        for (bad, why) in [
+            ("camera 1,2,3", "wrong arguments"),
+            ("camera 1,2 0,0,0", "the eye: expected three finite numbers X,Y,Z"),
+            ("camera 1,2,3 0,0,nan", "the target: expected"),
+            ("camera 1,2,3 1,2,3", "same point"),
+            ("camera 1, 2, 3 0,0,0", "wrong arguments"),
+        ] {
+            let e = parse(&format!("frames 1\n{bad}\n")).unwrap_err().to_string();
+            assert!(e.contains("line 2") && e.contains(why), "{bad}: {e}");
+        }
     }
 
     #[test]
