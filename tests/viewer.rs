@@ -371,3 +371,71 @@ fn a_scripted_camera_jump_shows_what_render_shows_from_there() {
     let b = assert_same_view(&after, &rgb(&dir.path().join("render.png")), "after the jump");
     assert!(b.2 > b.0 && b.3 > b.1, "the model in view after the jump: {b:?}");
 }
+
+#[test]
+fn the_frame_log_has_a_row_per_frame_within_the_memory_budget() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bunny.obj");
+    let o = Command::new(env!("CARGO_BIN_EXE_svocast"))
+        .args(["voxelize", bunny.to_str().unwrap(), "-o", "b.svo", "--levels", "8", "--page-size", "256"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 32 pages of 256 nodes (12 bytes each): less than the view wants, so the
+    // loader evicts; a close-up jump asks for deep pages.
+    let budget = 0.1e6;
+    let script = "frames 15\ncamera 0.02,0.12,0.06 -0.02,0.1,0\nframes 10\ncamera 0.3,0.2,0.3 0,0.1,0\nframes 5\nquit\n";
+    std::fs::write(dir.path().join("s.txt"), script).unwrap();
+    let o = view(
+        Some(&x.display),
+        dir.path(),
+        &["b.svo", "--width", "160", "--height", "120", "--memory-budget", "0.1"]
+            .into_iter()
+            .chain(["--script", "s.txt", "--frame-log", "log.csv"])
+            .collect::<Vec<_>>(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let log = std::fs::read_to_string(dir.path().join("log.csv")).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|&h| h == name).unwrap_or_else(|| panic!("{name}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // The first frame is drawn before the script's first command.
+    assert_eq!(rows.len(), 1 + 15 + 10 + 5, "one row per frame: {log}");
+    assert!(err.contains("30 frames"), "the summary counts the same frames: {err}");
+    let num = |r: &[&str], name: &str| -> f64 {
+        r[col(name)].parse().unwrap_or_else(|_| panic!("{name} in {r:?}"))
+    };
+    let phases = [
+        "input_ms",
+        "snapshot_ms",
+        "trace_ms",
+        "shade_ms",
+        "lod_ms",
+        "handoff_ms",
+        "present_ms",
+        "pace_ms",
+        "script_ms",
+    ];
+    let mut last_t = -1.0;
+    let mut depths = HashSet::new();
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), header.len(), "row {i}");
+        assert_eq!(num(r, "frame"), i as f64);
+        let t = num(r, "t_s");
+        assert!(t > last_t, "row {i}: time goes forward");
+        last_t = t;
+        let sum: f64 = phases.iter().map(|p| num(r, p)).sum();
+        assert!((sum - num(r, "frame_ms")).abs() < 0.02, "row {i}: the phases add up to the frame: {r:?}");
+        assert!(num(r, "budget_bytes") <= budget && num(r, "budget_bytes") >= budget - 3072.0, "{r:?}");
+        assert!(num(r, "resident_bytes") <= num(r, "budget_bytes"), "row {i}: {r:?}");
+        assert!(num(r, "rss_bytes") > 1e6, "row {i}: {r:?}");
+        num(r, "pending_loads");
+        depths.insert(r[col("stop_depth")]);
+    }
+    assert!(num(&rows[rows.len() - 1], "resident_bytes") > 0.0);
+    assert!(depths.len() > 1, "the close-up asks for another depth: {depths:?}");
+}

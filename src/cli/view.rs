@@ -48,15 +48,19 @@ pub(crate) struct ViewArgs {
     /// Cap on resident node data in MB when streaming an .svo [default: room for the whole file].
     #[arg(long, value_name = "MB", value_parser = parse_megabytes, allow_negative_numbers = true)]
     memory_budget: Option<f64>,
-    /// Write per-frame timings (tab-separated) to FILE at exit.
-    #[arg(long, hide = true)]
+    /// Log every frame to FILE as CSV, a row as each frame ends: when it began,
+    /// its time and each phase's (input, snapshot, trace, shade, lod, handoff,
+    /// present, pace, script, in milliseconds), stop depth, algorithm, view,
+    /// the page store's resident bytes, budget and pending loads, and the
+    /// process's RSS (Linux).
+    #[arg(long, value_name = "FILE.csv")]
     frame_log: Option<PathBuf>,
     /// Move as if each frame took SECONDS (reproducible scripted fly-throughs).
     #[arg(long, hide = true, value_parser = parse_seconds, allow_negative_numbers = true)]
     fixed_step: Option<f32>,
-    /// Make every frame take at least MS milliseconds (tests of key taps
-    /// shorter than a frame).
-    #[arg(long, hide = true)]
+    /// Make every frame take at least MS milliseconds: a frame-rate cap, for
+    /// steady measurements (and tests of key taps shorter than a frame).
+    #[arg(long, value_name = "MS")]
     min_frame_ms: Option<u64>,
 }
 

@@ -10,13 +10,14 @@ use crate::render::{
     model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View, DEFAULT_FOV,
 };
 use crate::traverse::Algo;
-use crate::util::{atomic, stats};
+use crate::util::stats;
 use glam::Vec3;
 use minifb::{InputCallback, Key, MouseButton, MouseMode, Window, WindowOptions};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::time::{Duration, Instant};
@@ -36,7 +37,7 @@ pub struct Options {
     pub stop_depth: Option<u32>,
     pub algo: Option<Algo>,
     pub script: Option<Vec<Command>>,
-    /// Per-frame timings as tab-separated text.
+    /// A CSV file to log every frame to as it ends (see [`FrameLog`]).
     pub frame_log: Option<PathBuf>,
     /// Move as if every frame took this many seconds, so that a scripted
     /// fly-through takes the same path at any frame rate.
@@ -86,6 +87,8 @@ const TITLE_EVERY: Duration = Duration::from_millis(250);
 /// end of the script.
 pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
     let (w, h) = (opts.width, opts.height);
+    // Before the window opens, so that a bad path fails first.
+    let mut log = FrameLog::create(opts.frame_log.as_deref())?;
     let mut window =
         Window::new("svocast", w as usize, h as usize, WindowOptions::default()).map_err(|source| {
             ViewerError::Window {
@@ -118,7 +121,6 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
     let mut pixels = vec![crate::render::pack(shading.background); (w * h) as usize];
     let mut frame = Frame::default();
     let mut script = opts.script.map(Script::new);
-    let mut log = FrameLog::default();
     let mut mouse: Option<(f32, f32)> = None;
     let mut last = Instant::now();
     let mut title = Title::default();
@@ -128,6 +130,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         crate::util::plural(rayon::current_num_threads(), "thread")
     );
 
+    let began = Instant::now();
     let outcome = 'frames: loop {
         if !window.is_open() {
             break 'frames Ok(());
@@ -168,53 +171,69 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
 
         // Depth is traced only when something reads it.
         let targets = Targets { depth: ctl.auto_lod || ctl.view.needs_depth(), cost: ctl.view.needs_cost() };
+        let t_snapshot = Instant::now();
         let store = scene.snapshot();
         let camera = ctl.camera(w, h);
-        let stop = ctl.stop_depth;
+        let (stop, algo) = (ctl.stop_depth, ctl.algo);
         let t_trace = Instant::now();
-        trace_frame(ctl.algo, &*store, &camera, stop, targets, &mut frame);
+        trace_frame(algo, &*store, &camera, stop, targets, &mut frame);
         let t_shade = Instant::now();
         let sh = Shading { view: ctl.view, ..shading };
         shade(&*store, &camera, &frame, &sh, &mut pixels);
-        let t_present = Instant::now();
+        let t_lod = Instant::now();
         if targets.depth {
             ctl.update_lod(&camera, nearest_hit(&frame));
         }
+        let t_handoff = Instant::now();
         scene.after_frame(&camera, ctl.stop_depth);
         let streaming = scene.streaming();
         drop(store);
+        let t_present = Instant::now();
         if let Err(e) = window.update_with_buffer(&pixels, w as usize, h as usize) {
             break 'frames Err(ViewerError::Present(e));
         }
+        let t_pace = Instant::now();
         if let Some(min) = opts.min_frame {
             std::thread::sleep(min.saturating_sub(t0.elapsed()));
         }
+        let t_script = Instant::now();
+        title.frame(t_script, ms(t_shade - t_trace));
+        if t_script.duration_since(title.shown) >= TITLE_EVERY || log.frames.is_empty() {
+            window.set_title(&title.text(&opts.name, &ctl, w * h, &streaming));
+            title.shown = t_script;
+        }
+        let go_on = match &mut script {
+            Some(s) => s.after_frame(&mut ctl, &pixels, w, h),
+            None => Ok(true),
+        };
         let t_end = Instant::now();
         let rec = FrameRecord {
+            at_s: (t0 - began).as_secs_f64(),
             total_ms: ms(t_end - t0),
+            input_ms: ms(t_snapshot - t0),
+            snapshot_ms: ms(t_trace - t_snapshot),
             trace_ms: ms(t_shade - t_trace),
-            shade_ms: ms(t_present - t_shade),
-            present_ms: ms(t_end - t_present),
+            shade_ms: ms(t_lod - t_shade),
+            lod_ms: ms(t_handoff - t_lod),
+            handoff_ms: ms(t_present - t_handoff),
+            present_ms: ms(t_pace - t_present),
+            pace_ms: ms(t_script - t_pace),
+            script_ms: ms(t_end - t_script),
             stop_depth: stop,
-            algo: ctl.algo,
-            view: ctl.view,
+            algo,
+            view: sh.view,
+            streaming,
         };
-        log.frames.push(rec);
-        title.frame(t_end, rec.trace_ms);
-        if t_end.duration_since(title.shown) >= TITLE_EVERY || log.frames.len() == 1 {
-            window.set_title(&title.text(&opts.name, &ctl, w * h, &streaming));
-            title.shown = t_end;
+        if let Err(e) = log.frame(&rec) {
+            break 'frames Err(e);
         }
-
-        if let Some(s) = &mut script {
-            match s.after_frame(&mut ctl, &pixels, w, h) {
-                Ok(true) => {}
-                Ok(false) => break 'frames Ok(()),
-                Err(e) => break 'frames Err(e),
-            }
+        match go_on {
+            Ok(true) => {}
+            Ok(false) => break 'frames Ok(()),
+            Err(e) => break 'frames Err(e),
         }
     };
-    log.finish(w, h, opts.frame_log.as_deref())?;
+    log.finish(w, h);
     outcome
 }
 
@@ -346,51 +365,89 @@ impl Script {
     }
 }
 
+/// One frame's timings, each phase of the loop in turn; they add up to
+/// `total_ms`.
 #[derive(Clone, Copy, Debug)]
 struct FrameRecord {
+    /// When the frame began, in seconds since the loop started.
+    at_s: f64,
     total_ms: f64,
+    /// Window events, keys, camera movement.
+    input_ms: f64,
+    /// Taking the scene's snapshot (for a streamed .svo, the loader's latest
+    /// published page table).
+    snapshot_ms: f64,
     trace_ms: f64,
     shade_ms: f64,
+    /// The nearest hit for automatic level of detail.
+    lod_ms: f64,
+    /// Handing the view to the loader, reading its figures, releasing the
+    /// snapshot.
+    handoff_ms: f64,
+    /// Showing the frame in the window.
     present_ms: f64,
+    /// Sleeping to `--min-frame-ms`.
+    pace_ms: f64,
+    /// The title bar and the script's commands after the frame.
+    script_ms: f64,
     stop_depth: u32,
     algo: Algo,
     view: View,
+    streaming: StreamingStats,
 }
 
+/// `--frame-log FILE`: one CSV row per frame, written and flushed as the frame
+/// ends, so the log holds every frame drawn however the viewer ends (killed
+/// too). Columns: `frame`, `t_s` (when the frame began, seconds since the
+/// first), `frame_ms`, then the frame's phases, which add up to it:
+/// `input_ms`, `snapshot_ms`, `trace_ms`, `shade_ms`, `lod_ms`, `handoff_ms`,
+/// `present_ms`, `pace_ms`, `script_ms` (see [`FrameRecord`]); `stop_depth`,
+/// `algo`, `view`; and when streaming `resident_bytes` (node data in the page
+/// store), `budget_bytes` (what the page pools hold at most) and
+/// `pending_loads`; `rss_bytes`, the process's resident set (Linux). A figure
+/// not known is left empty.
 #[derive(Default)]
 struct FrameLog {
-    frames: Vec<FrameRecord>,
+    out: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
+    /// Frame and trace times, for the summary at exit.
+    frames: Vec<(f64, f64)>,
 }
 
+const FRAME_LOG_HEADER: &str = "frame,t_s,frame_ms,input_ms,snapshot_ms,trace_ms,shade_ms,lod_ms,handoff_ms,\
+                                present_ms,pace_ms,script_ms,stop_depth,algo,view,resident_bytes,\
+                                budget_bytes,pending_loads,rss_bytes";
+
 impl FrameLog {
-    /// Writes the per-frame log and prints a summary to stderr.
-    fn finish(&self, w: u32, h: u32, path: Option<&Path>) -> Result<(), ViewerError> {
+    fn create(path: Option<&Path>) -> Result<FrameLog, ViewerError> {
+        let mut log = FrameLog::default();
         if let Some(p) = path {
-            let mut s =
-                String::from("frame\ttotal_ms\ttrace_ms\tshade_ms\tpresent_ms\tstop_depth\talgo\tview\n");
-            for (i, f) in self.frames.iter().enumerate() {
-                let _ = writeln!(
-                    s,
-                    "{i}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{}\t{}\t{}",
-                    f.total_ms,
-                    f.trace_ms,
-                    f.shade_ms,
-                    f.present_ms,
-                    f.stop_depth,
-                    f.algo.name(),
-                    view_name(f.view)
-                );
-            }
-            atomic::write_all(p, s.as_bytes())
-                .map_err(|source| ViewerError::FrameLog { path: p.to_path_buf(), source })?;
+            let err = |source| ViewerError::FrameLog { path: p.to_path_buf(), source };
+            let mut out = std::io::BufWriter::new(std::fs::File::create(p).map_err(err)?);
+            writeln!(out, "{FRAME_LOG_HEADER}").and_then(|_| out.flush()).map_err(err)?;
+            log.out = Some((p.to_path_buf(), out));
         }
+        Ok(log)
+    }
+
+    fn frame(&mut self, f: &FrameRecord) -> Result<(), ViewerError> {
+        let i = self.frames.len();
+        self.frames.push((f.total_ms, f.trace_ms));
+        let Some((path, out)) = &mut self.out else { return Ok(()) };
+        let row = frame_row(i, f, crate::util::mem::rss_bytes());
+        writeln!(out, "{row}")
+            .and_then(|_| out.flush())
+            .map_err(|source| ViewerError::FrameLog { path: path.clone(), source })
+    }
+
+    /// Prints a summary to stderr.
+    fn finish(&self, w: u32, h: u32) {
         // The first frame maps the window and warms caches; it is left out.
         let rest = self.frames.get(1..).unwrap_or(&[]);
         if rest.is_empty() {
-            return Ok(());
+            return;
         }
-        let total: Vec<f64> = rest.iter().map(|f| f.total_ms).collect();
-        let trace: Vec<f64> = rest.iter().map(|f| f.trace_ms).collect();
+        let total: Vec<f64> = rest.iter().map(|f| f.0).collect();
+        let trace: Vec<f64> = rest.iter().map(|f| f.1).collect();
         let med = stats::median(&total);
         eprintln!(
             "svocast view: {} frames at {w}x{h} (first left out): frame median {med:.2} ms, p90 {:.2} ms, max {:.2} ms, {:.1} fps; trace median {:.2} ms, {:.1} Mrays/s",
@@ -401,8 +458,40 @@ impl FrameLog {
             stats::median(&trace),
             (w * h) as f64 / stats::median(&trace) / 1e3
         );
-        Ok(())
     }
+}
+
+/// One frame's row of the frame log (no line end).
+fn frame_row(i: usize, f: &FrameRecord, rss: Option<u64>) -> String {
+    let opt = |v: Option<u64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let mut row = format!("{i},{:.6}", f.at_s);
+    for v in [
+        f.total_ms,
+        f.input_ms,
+        f.snapshot_ms,
+        f.trace_ms,
+        f.shade_ms,
+        f.lod_ms,
+        f.handoff_ms,
+        f.present_ms,
+        f.pace_ms,
+        f.script_ms,
+    ] {
+        let _ = write!(row, ",{v:.3}");
+    }
+    let s = &f.streaming;
+    let _ = write!(
+        row,
+        ",{},{},{},{},{},{},{}",
+        f.stop_depth,
+        f.algo.name(),
+        view_name(f.view),
+        opt(s.resident_bytes),
+        opt(s.budget_bytes),
+        opt(s.pending_loads),
+        opt(rss)
+    );
+    row
 }
 
 /// Nearest-rank percentile.
@@ -484,8 +573,42 @@ mod tests {
     #[test]
     fn streaming_figures_show_only_when_present() {
         assert_eq!(streaming_text(&StreamingStats::default()), "");
-        let s = StreamingStats { resident_bytes: Some(12_500_000), pending_loads: Some(3) };
+        let s =
+            StreamingStats { resident_bytes: Some(12_500_000), pending_loads: Some(3), ..Default::default() };
         assert_eq!(streaming_text(&s), " | resident 12.5 MB | 3 loads pending");
+    }
+
+    #[test]
+    fn a_frame_log_row_has_every_column() {
+        let f = FrameRecord {
+            at_s: 1.5,
+            total_ms: 10.0,
+            input_ms: 0.1,
+            snapshot_ms: 0.2,
+            trace_ms: 6.0,
+            shade_ms: 2.0,
+            lod_ms: 0.3,
+            handoff_ms: 0.4,
+            present_ms: 0.5,
+            pace_ms: 0.25,
+            script_ms: 0.25,
+            stop_depth: 9,
+            algo: Algo::Scalar,
+            view: View::DepthNear,
+            streaming: StreamingStats {
+                resident_bytes: Some(100),
+                budget_bytes: Some(200),
+                pending_loads: Some(3),
+            },
+        };
+        let row = frame_row(7, &f, Some(4096));
+        assert_eq!(
+            row,
+            "7,1.500000,10.000,0.100,0.200,6.000,2.000,0.300,0.400,0.500,0.250,0.250,9,scalar,depth near,100,200,3,4096"
+        );
+        assert_eq!(row.split(',').count(), FRAME_LOG_HEADER.split(',').count());
+        let plain = frame_row(0, &FrameRecord { streaming: StreamingStats::default(), ..f }, None);
+        assert!(plain.ends_with(",depth near,,,,"), "{plain}");
     }
 
     #[test]

@@ -14,6 +14,8 @@ use std::sync::Arc;
 pub struct StreamingStats {
     /// Bytes of octree data resident in memory.
     pub resident_bytes: Option<u64>,
+    /// The most octree data the store holds (its memory budget, in whole pages).
+    pub budget_bytes: Option<u64>,
     /// Page loads requested but not yet resident.
     pub pending_loads: Option<u64>,
 }
@@ -43,6 +45,7 @@ impl Scene for Streamed {
     fn streaming(&self) -> StreamingStats {
         StreamingStats {
             resident_bytes: Some(self.0.snapshot().resident_bytes()),
+            budget_bytes: Some(self.0.capacity_bytes()),
             pending_loads: Some(self.0.pending() as u64),
         }
     }
