@@ -198,7 +198,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         }
         let t_script = Instant::now();
         title.frame(t_script, ms(t_shade - t_trace));
-        if t_script.duration_since(title.shown) >= TITLE_EVERY || log.frames.is_empty() {
+        if t_script.duration_since(title.shown) >= TITLE_EVERY || log.frames == 0 {
             window.set_title(&title.text(&opts.name, &ctl, w * h, &streaming));
             title.shown = t_script;
         }
@@ -409,8 +409,13 @@ struct FrameRecord {
 #[derive(Default)]
 struct FrameLog {
     out: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
-    /// Frame and trace times, for the summary at exit.
-    frames: Vec<(f64, f64)>,
+    /// Frames logged.
+    frames: usize,
+    /// Frame and trace times but the first frame's, for the summary at exit,
+    /// in fixed memory: keeping every frame's (16 bytes a frame) made the RSS
+    /// climb through the whole 10-minute soak of issue 15 point 5.
+    total: stats::Histogram,
+    trace: stats::Histogram,
 }
 
 const FRAME_LOG_HEADER: &str = "frame,t_s,frame_ms,input_ms,snapshot_ms,trace_ms,shade_ms,lod_ms,handoff_ms,\
@@ -430,8 +435,13 @@ impl FrameLog {
     }
 
     fn frame(&mut self, f: &FrameRecord) -> Result<(), ViewerError> {
-        let i = self.frames.len();
-        self.frames.push((f.total_ms, f.trace_ms));
+        let i = self.frames;
+        self.frames += 1;
+        // The first frame maps the window and warms caches; it is left out.
+        if i > 0 {
+            self.total.add(f.total_ms);
+            self.trace.add(f.trace_ms);
+        }
         let Some((path, out)) = &mut self.out else { return Ok(()) };
         let row = frame_row(i, f, crate::util::mem::rss_bytes());
         writeln!(out, "{row}")
@@ -441,22 +451,19 @@ impl FrameLog {
 
     /// Prints a summary to stderr.
     fn finish(&self, w: u32, h: u32) {
-        // The first frame maps the window and warms caches; it is left out.
-        let rest = self.frames.get(1..).unwrap_or(&[]);
-        if rest.is_empty() {
+        let (total, trace) = (&self.total, &self.trace);
+        if total.count() == 0 {
             return;
         }
-        let total: Vec<f64> = rest.iter().map(|f| f.0).collect();
-        let trace: Vec<f64> = rest.iter().map(|f| f.1).collect();
-        let med = stats::median(&total);
+        let (med, trace_med) = (total.quantile(0.5), trace.quantile(0.5));
         eprintln!(
             "svocast view: {} frames at {w}x{h} (first left out): frame median {med:.2} ms, p90 {:.2} ms, max {:.2} ms, {:.1} fps; trace median {:.2} ms, {:.1} Mrays/s",
-            rest.len(),
-            percentile(&total, 0.9),
-            total.iter().copied().fold(0.0, f64::max),
+            total.count(),
+            total.quantile(0.9),
+            total.max(),
             1e3 / med,
-            stats::median(&trace),
-            (w * h) as f64 / stats::median(&trace) / 1e3
+            trace_med,
+            (w * h) as f64 / trace_med / 1e3
         );
     }
 }
@@ -492,14 +499,6 @@ fn frame_row(i: usize, f: &FrameRecord, rss: Option<u64>) -> String {
         opt(rss)
     );
     row
-}
-
-/// Nearest-rank percentile.
-fn percentile(v: &[f64], q: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let i = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1;
-    s[i]
 }
 
 /// Frame rate over the last half second, for the title bar.
@@ -578,9 +577,8 @@ mod tests {
         assert_eq!(streaming_text(&s), " | resident 12.5 MB | 3 loads pending");
     }
 
-    #[test]
-    fn a_frame_log_row_has_every_column() {
-        let f = FrameRecord {
+    fn a_record() -> FrameRecord {
+        FrameRecord {
             at_s: 1.5,
             total_ms: 10.0,
             input_ms: 0.1,
@@ -600,7 +598,12 @@ mod tests {
                 budget_bytes: Some(200),
                 pending_loads: Some(3),
             },
-        };
+        }
+    }
+
+    #[test]
+    fn a_frame_log_row_has_every_column() {
+        let f = a_record();
         let row = frame_row(7, &f, Some(4096));
         assert_eq!(
             row,
@@ -611,11 +614,21 @@ mod tests {
         assert!(plain.ends_with(",depth near,,,,"), "{plain}");
     }
 
+    /// The summary keeps histograms (fixed memory: see `stats::Histogram`'s
+    /// test), not every frame's times as it once did (16 bytes a frame, a slow
+    /// RSS growth in a long run), and still counts and ranks every frame but
+    /// the first.
     #[test]
-    fn percentile_is_nearest_rank() {
-        let v: Vec<f64> = (1..=10).map(f64::from).collect();
-        assert_eq!(percentile(&v, 0.9), 9.0);
-        assert_eq!(percentile(&v, 1.0), 10.0);
-        assert_eq!(percentile(&[5.0], 0.9), 5.0);
+    fn the_summary_ranks_every_frame_but_the_first() {
+        let mut log = FrameLog::create(None).unwrap();
+        let f = |ms: f64| FrameRecord { total_ms: ms, trace_ms: ms / 2.0, ..a_record() };
+        log.frame(&f(1000.0)).unwrap();
+        for i in 0..300_000 {
+            log.frame(&f(10.0 + (i % 100) as f64)).unwrap();
+        }
+        assert_eq!((log.frames, log.total.count()), (300_001, 300_000));
+        assert_eq!(log.total.max(), 109.0, "the first frame is left out");
+        assert!((log.total.quantile(0.5) / 59.0 - 1.0).abs() < 1e-3);
+        assert!((log.trace.quantile(0.9) / 49.5 - 1.0).abs() < 1e-3);
     }
 }
