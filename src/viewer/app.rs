@@ -37,7 +37,20 @@ pub struct Options {
     pub stop_depth: Option<u32>,
     pub algo: Option<Algo>,
     pub script: Option<Vec<Command>>,
-    /// A CSV file to log every frame to as it ends (see [`FrameLog`]).
+    /// A CSV file to log every frame to: one row per frame, written and
+    /// flushed as the frame ends, so the log holds every frame drawn however
+    /// the viewer ends (killed too). Columns: `frame`, `t_s` (when the frame
+    /// began, seconds since the first), `frame_ms`, then the frame's phases,
+    /// which add up to it: `input_ms` (window events, keys, movement),
+    /// `snapshot_ms` (taking the scene's snapshot: for a streamed .svo, the
+    /// loader's latest page table), `trace_ms`, `shade_ms`, `lod_ms` (the
+    /// nearest hit for automatic level of detail), `handoff_ms` (the request to
+    /// the loader, its figures, releasing the snapshot), `present_ms`,
+    /// `pace_ms` (sleeping to `min_frame`), `script_ms` (the title bar and the
+    /// script's commands); `stop_depth`, `algo`, `view`; when streaming
+    /// `resident_bytes` (node data in the page store), `budget_bytes` (what
+    /// the page pools hold at most) and `pending_loads`; and `rss_bytes`, the
+    /// process's resident set (Linux). A figure not known is left empty.
     pub frame_log: Option<PathBuf>,
     /// Move as if every frame took this many seconds, so that a scripted
     /// fly-through takes the same path at any frame rate.
@@ -396,16 +409,7 @@ struct FrameRecord {
     streaming: StreamingStats,
 }
 
-/// `--frame-log FILE`: one CSV row per frame, written and flushed as the frame
-/// ends, so the log holds every frame drawn however the viewer ends (killed
-/// too). Columns: `frame`, `t_s` (when the frame began, seconds since the
-/// first), `frame_ms`, then the frame's phases, which add up to it:
-/// `input_ms`, `snapshot_ms`, `trace_ms`, `shade_ms`, `lod_ms`, `handoff_ms`,
-/// `present_ms`, `pace_ms`, `script_ms` (see [`FrameRecord`]); `stop_depth`,
-/// `algo`, `view`; and when streaming `resident_bytes` (node data in the page
-/// store), `budget_bytes` (what the page pools hold at most) and
-/// `pending_loads`; `rss_bytes`, the process's resident set (Linux). A figure
-/// not known is left empty.
+/// The frame log (see [`Options::frame_log`]) and the summary printed at exit.
 #[derive(Default)]
 struct FrameLog {
     out: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
