@@ -326,19 +326,116 @@ fn the_viewer_opens_where_render_looks() {
         args.extend(camera);
         render(dir.path(), &args);
         let (v, r) = (rgb(&dir.path().join("view.png")), rgb(&dir.path().join("render.png")));
-        let bg = [24, 26, 32];
-        let (vb, rb) = (model_box(&v, bg), model_box(&r, bg));
-        // The viewer keeps its camera as eye, yaw and pitch: the same view up
-        // to rounding, which may move an edge pixel.
-        let near = |a: u32, b: u32| a.abs_diff(b) <= 1;
-        assert!(
-            near(vb.0, rb.0) && near(vb.1, rb.1) && near(vb.2, rb.2) && near(vb.3, rb.3),
-            "{camera:?}: view {vb:?}, render {rb:?}"
-        );
-        let differ = differing_pixels(&v, &r);
-        assert!(differ < 320 * 240 / 100, "{camera:?}: {differ} pixels differ");
+        let vb = assert_same_view(&v, &r, &format!("{camera:?}"));
         if camera.is_empty() {
             assert!(vb.0 > 0 && vb.1 > 0 && vb.2 < 319 && vb.3 < 239, "the whole model in view: {vb:?}");
         }
     }
+}
+
+/// The viewer's picture is render's up to rounding: the viewer keeps its camera
+/// as eye, yaw and pitch, which may move an edge pixel. Returns the model's box.
+fn assert_same_view(v: &image::RgbImage, r: &image::RgbImage, what: &str) -> (u32, u32, u32, u32) {
+    let bg = [24, 26, 32];
+    let (vb, rb) = (model_box(v, bg), model_box(r, bg));
+    let near = |a: u32, b: u32| a.abs_diff(b) <= 1;
+    assert!(
+        near(vb.0, rb.0) && near(vb.1, rb.1) && near(vb.2, rb.2) && near(vb.3, rb.3),
+        "{what}: view {vb:?}, render {rb:?}"
+    );
+    let differ = differing_pixels(v, r);
+    let (w, h) = v.dimensions();
+    assert!(differ < (w * h / 100) as usize, "{what}: {differ} pixels differ");
+    vb
+}
+
+#[test]
+fn a_scripted_camera_jump_shows_what_render_shows_from_there() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let (eye, target) = ("-0.05,0.12,0.2", "0.02,0.08,-0.01");
+    let script = format!(
+        "frames 2\nscreenshot before.png\ncamera {eye} {target}\nframes 2\nscreenshot after.png\nquit\n"
+    );
+    std::fs::write(dir.path().join("s.txt"), script).unwrap();
+    let size = ["--levels", "8", "--width", "320", "--height", "240"];
+    let mut args = vec!["--stop-depth", "8", "--script", "s.txt"];
+    args.extend(size);
+    let o = view(Some(&x.display), dir.path(), &args);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut args = vec!["-o", "render.png", "--eye", eye, "--target", target];
+    args.extend(size);
+    render(dir.path(), &args);
+    let (before, after) = (rgb(&dir.path().join("before.png")), rgb(&dir.path().join("after.png")));
+    assert!(differing_pixels(&before, &after) > 320 * 240 / 10, "the jump changes the picture");
+    let b = assert_same_view(&after, &rgb(&dir.path().join("render.png")), "after the jump");
+    assert!(b.2 > b.0 && b.3 > b.1, "the model in view after the jump: {b:?}");
+}
+
+#[test]
+fn the_frame_log_has_a_row_per_frame_within_the_memory_budget() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bunny.obj");
+    let o = Command::new(env!("CARGO_BIN_EXE_svocast"))
+        .args(["voxelize", bunny.to_str().unwrap(), "-o", "b.svo", "--levels", "8", "--page-size", "256"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 32 pages of 256 nodes (12 bytes each): less than the view wants, so the
+    // loader evicts; a close-up jump asks for deep pages.
+    let budget = 0.1e6;
+    let script = "frames 15\ncamera 0.02,0.12,0.06 -0.02,0.1,0\nframes 10\ncamera 0.3,0.2,0.3 0,0.1,0\nframes 5\nquit\n";
+    std::fs::write(dir.path().join("s.txt"), script).unwrap();
+    let o = view(
+        Some(&x.display),
+        dir.path(),
+        &["b.svo", "--width", "160", "--height", "120", "--memory-budget", "0.1"]
+            .into_iter()
+            .chain(["--script", "s.txt", "--frame-log", "log.csv"])
+            .collect::<Vec<_>>(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let log = std::fs::read_to_string(dir.path().join("log.csv")).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|&h| h == name).unwrap_or_else(|| panic!("{name}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // The first frame is drawn before the script's first command.
+    assert_eq!(rows.len(), 1 + 15 + 10 + 5, "one row per frame: {log}");
+    assert!(err.contains("30 frames"), "the summary counts the same frames: {err}");
+    let num = |r: &[&str], name: &str| -> f64 {
+        r[col(name)].parse().unwrap_or_else(|_| panic!("{name} in {r:?}"))
+    };
+    let phases = [
+        "input_ms",
+        "snapshot_ms",
+        "trace_ms",
+        "shade_ms",
+        "lod_ms",
+        "handoff_ms",
+        "present_ms",
+        "pace_ms",
+        "script_ms",
+    ];
+    let mut last_t = -1.0;
+    let mut depths = HashSet::new();
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), header.len(), "row {i}");
+        assert_eq!(num(r, "frame"), i as f64);
+        let t = num(r, "t_s");
+        assert!(t > last_t, "row {i}: time goes forward");
+        last_t = t;
+        let sum: f64 = phases.iter().map(|p| num(r, p)).sum();
+        assert!((sum - num(r, "frame_ms")).abs() < 0.02, "row {i}: the phases add up to the frame: {r:?}");
+        assert!(num(r, "budget_bytes") <= budget && num(r, "budget_bytes") >= budget - 3072.0, "{r:?}");
+        assert!(num(r, "resident_bytes") <= num(r, "budget_bytes"), "row {i}: {r:?}");
+        assert!(num(r, "rss_bytes") > 1e6, "row {i}: {r:?}");
+        num(r, "pending_loads");
+        depths.insert(r[col("stop_depth")]);
+    }
+    assert!(num(&rows[rows.len() - 1], "resident_bytes") > 0.0);
+    assert!(depths.len() > 1, "the close-up asks for another depth: {depths:?}");
 }

@@ -42,21 +42,25 @@ pub(crate) struct ViewArgs {
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
     /// Run the commands in FILE (frames N, key NAME, hold NAME[+NAME] N,
-    /// screenshot PATH, quit), then exit.
+    /// screenshot PATH, camera EYE TARGET, quit), then exit.
     #[arg(long, value_name = "FILE", long_help = script_help())]
     script: Option<PathBuf>,
     /// Cap on resident node data in MB when streaming an .svo [default: room for the whole file].
     #[arg(long, value_name = "MB", value_parser = parse_megabytes, allow_negative_numbers = true)]
     memory_budget: Option<f64>,
-    /// Write per-frame timings (tab-separated) to FILE at exit.
-    #[arg(long, hide = true)]
+    /// Log every frame to FILE as CSV, a row as each frame ends: when it began,
+    /// its time and each phase's (input, snapshot, trace, shade, lod, handoff,
+    /// present, pace, script, in milliseconds), stop depth, algorithm, view,
+    /// the page store's resident bytes, budget and pending loads, and the
+    /// process's RSS (Linux).
+    #[arg(long, value_name = "FILE.csv")]
     frame_log: Option<PathBuf>,
     /// Move as if each frame took SECONDS (reproducible scripted fly-throughs).
     #[arg(long, hide = true, value_parser = parse_seconds, allow_negative_numbers = true)]
     fixed_step: Option<f32>,
-    /// Make every frame take at least MS milliseconds (tests of key taps
-    /// shorter than a frame).
-    #[arg(long, hide = true)]
+    /// Make every frame take at least MS milliseconds: a frame-rate cap, for
+    /// steady measurements (and tests of key taps shorter than a frame).
+    #[arg(long, value_name = "MS")]
     min_frame_ms: Option<u64>,
 }
 
@@ -64,11 +68,13 @@ pub(crate) struct ViewArgs {
 fn script_help() -> String {
     format!(
         "Run the commands in FILE, one a line, then exit:\n  \
-         frames N         render N frames\n  \
-         key NAME         press and release a key\n  \
-         hold NAME N      hold a key down for N frames; NAME+NAME holds several\n  \
-         screenshot PATH  save the frame on screen (.png, .jpg or .jpeg)\n  \
-         quit             exit 0\n\
+         frames N           render N frames\n  \
+         key NAME           press and release a key\n  \
+         hold NAME N        hold a key down for N frames; NAME+NAME holds several\n  \
+         screenshot PATH    save the frame on screen (.png, .jpg or .jpeg)\n  \
+         camera EYE TARGET  jump to EYE looking at TARGET, each X,Y,Z as --eye takes it\n                     \
+         (no spaces); the up vector and field of view stay\n  \
+         quit               exit 0\n\
          # starts a comment. Key names, in any case: {}.",
         viewer::script::key_names_help()
     )
