@@ -21,6 +21,8 @@
 //! * [`render`]: camera and level of detail, the index/depth render targets
 //!   traced with a traversal chosen at run time, deferred shading, picture
 //!   files (4.2);
+//! * [`accuracy`]: the octree's picture against the exact picture of its mesh
+//!   (ray/triangle hits through a BVH), for what accuracy costs in time;
 //! * [`bench`](mod@bench): the thesis's Table 5.1 (5.3), with a chart under the `chart` feature;
 //! * `viewer` (feature `viewer`): the interactive window, `svocast view` (5.2).
 //!
@@ -37,6 +39,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod accuracy;
 pub mod bake;
 pub mod bench;
 pub mod generate;

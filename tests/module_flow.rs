@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 
 const BASE: &[&str] = &["util", "geom"];
 const FLOW: &[&str] = &[
-    "mesh", "generate", "voxelize", "octree", "store", "bake", "traverse", "render", "bench", "viewer", "cli",
+    "mesh", "generate", "voxelize", "octree", "store", "bake", "traverse", "render", "accuracy", "bench",
+    "viewer", "cli",
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {

@@ -1,6 +1,7 @@
 //! The `svocast` command line: argument parsing and the subcommands, each a thin
 //! layer over the library. Messages here may name flags; the library's do not.
 
+mod accuracy;
 mod args;
 mod bench;
 mod generate;
@@ -47,6 +48,8 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Print the thesis's Table 5.1: memory and frame rates of every traversal on two models.
     Bench(bench::BenchArgs),
+    /// Measure what accuracy costs: each setting's error against the mesh beside its time and memory.
+    Accuracy(accuracy::AccuracyArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -134,6 +137,7 @@ pub fn main() -> ExitCode {
         Command::View(a) => view::run(a),
         Command::Generate(a) => generate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Accuracy(a) => accuracy::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
