@@ -2,7 +2,7 @@
 //! stop depth buys in accuracy against the mesh and costs in time and memory
 //! (library module `accuracy`).
 
-use super::args::check_input;
+use super::args::{check_input, show};
 use super::args::{parse_levels, parse_positive, parse_side, parse_threads};
 use super::{stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
@@ -47,6 +47,11 @@ pub(crate) struct AccuracyArgs {
     /// One JSON object per record on stdout (the table goes to stderr).
     #[arg(long)]
     json: bool,
+    /// Also write the reference's depth of each camera to DIR/camera-K.pfm
+    /// and print each camera's flags, to check the reference against
+    /// another ray tracer (the Embree harness's --depth-out).
+    #[arg(long, value_name = "DIR")]
+    reference_depth: Option<PathBuf>,
 }
 
 /// One measured setting.
@@ -69,7 +74,7 @@ struct Record {
     errors: Summary,
 }
 
-pub(crate) fn run(a: AccuracyArgs) -> Result<()> {
+pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
     check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
     let (threads, pool) = thread_pool(a.threads)?;
     let mesh = Mesh::load(&a.mesh)?;
@@ -102,6 +107,21 @@ pub(crate) fn run(a: AccuracyArgs) -> Result<()> {
                 (cams, truth)
             })
             .clone();
+        if let Some(dir) = a.reference_depth.take() {
+            for (k, (c, truth)) in cams.0.iter().zip(&cams.1).enumerate() {
+                let path = dir.join(format!("camera-{k}.pfm"));
+                svocast::util::pfm::write(&path, truth.width as usize, truth.height as usize, &truth.depth)
+                    .with_context(|| format!("{}: cannot write the reference depth", path.display()))?;
+                eprintln!(
+                    "{}: --eye {} --target {} --up {} --fov {}",
+                    path.display(),
+                    show(c.eye),
+                    show(c.target),
+                    show(c.up),
+                    c.fov_deg
+                );
+            }
+        }
         let scratch = std::env::temp_dir().join(format!("svocast-accuracy-{}.svo", std::process::id()));
         let (tmp, _) = TempPath::create_beside(&scratch, None).context("a scratch file for the .svo size")?;
         let written = file::write_with(&tree, tmp.path(), file::WriteOptions::default())?;
