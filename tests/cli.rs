@@ -430,3 +430,77 @@ fn messages_say_what_is_wrong_and_what_was_done() {
         assert!(err.contains(needle) && !err.contains("nonexistent"), "{camera:?}: {err}");
     }
 }
+
+/// `accuracy`: one JSON record per setting with every field the README
+/// lists; finer leaves are closer to the mesh in world units, and the
+/// reference is checked against itself through a written depth file.
+#[test]
+fn accuracy_reports_error_beside_cost_for_each_setting() {
+    let d = tmp();
+    let out = ok(&svocast(&[
+        "accuracy",
+        &bunny(),
+        "--levels",
+        "5,7",
+        "--method",
+        "conservative,subdivide",
+        "--stop-depth",
+        "4,7",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--frames",
+        "1",
+        "--json",
+        "--reference-depth",
+        s(d.path()),
+    ]));
+    let recs: Vec<serde_json::Value> =
+        out.lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    // 5 levels: stop depths 4 and 5 (7 is clipped to the leaves); 7 levels: 4 and 7.
+    assert_eq!(recs.len(), 8, "{out}");
+    for r in &recs {
+        for key in [
+            "levels",
+            "method",
+            "leaf",
+            "stop_depth",
+            "nodes",
+            "disk_bytes",
+            "runtime_bytes",
+            "voxelize_s",
+            "mrays_per_s",
+            "extra_hit_share",
+            "missed_hit_share",
+            "median_vox",
+            "p90_vox",
+            "p99_vox",
+            "median_world",
+            "p90_world",
+            "p99_world",
+            "normal_median_deg",
+            "cameras",
+        ] {
+            assert!(r.get(key).is_some(), "record has {key}: {r}");
+        }
+        assert_eq!(r["cameras"], 3);
+        assert!(r["mrays_per_s"].as_f64().unwrap() > 0.0);
+        assert!(r["stop_depth"].as_u64().unwrap() <= r["levels"].as_u64().unwrap());
+    }
+    let world = |levels: u64, stop: u64| {
+        let r = recs
+            .iter()
+            .find(|r| r["levels"] == levels && r["stop_depth"] == stop && r["method"] == "conservative")
+            .unwrap();
+        r["median_world"].as_f64().unwrap()
+    };
+    assert!(world(7, 7) < 0.5 * world(5, 5), "finer leaves are closer");
+    assert!(world(7, 4) > world(7, 7), "stopping early costs accuracy");
+    for k in 0..3 {
+        let pfm = std::fs::read(d.path().join(format!("camera-{k}.pfm"))).unwrap();
+        assert!(pfm.starts_with(b"Pf\n64 48\n"), "camera {k}");
+    }
+    let err = fails(&svocast(&["accuracy", "/nonexistent.obj"]));
+    assert!(err.contains("/nonexistent.obj"), "{err}");
+}

@@ -118,7 +118,7 @@ pub fn voxel_size(root: &RootCube, levels: u32) -> f32 {
 /// model's base from the side, then views circling the model.
 pub fn cameras(root: &RootCube, bounds: &Bounds, n: usize, width: u32, height: u32) -> Vec<Camera> {
     let framed = Camera::framing(root, width, height);
-    let mut out = vec![framed.clone()];
+    let mut out = vec![framed];
     if n > 1 {
         let eye = framed.target + (framed.eye - framed.target) / 3.0;
         out.push(Camera::new(eye, framed.target, Vec3::Y, framed.fov_deg, width, height));
