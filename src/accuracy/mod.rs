@@ -1,6 +1,6 @@
 //! What accuracy costs in time (the user's first ask; thesis 5.2 measures
 //! only speed and memory): the octree's picture against the exact picture of
-//! the mesh it came from ([`reference`]), for each voxel resolution, method
+//! the mesh it came from ([`mod@reference`]), for each voxel resolution, method
 //! and stop depth, beside the time and memory each costs.
 //!
 //! Errors are measured on the same rays: a pixel the mesh covers but the
