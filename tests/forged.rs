@@ -9,9 +9,9 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use svocast::octree::NODE_BYTES;
-use svocast::store::file::{
-    HEADER_BYTES, SECTION_BYTES, SECTION_LEVELS, SECTION_LINKS, SECTION_NODES, SECTION_PAGE_CRCS,
-};
+// Recomputes every checksum, as an attacker would: whatever was changed then
+// passes every CRC.
+use svocast::store::file::{reseal, HEADER_BYTES, SECTION_BYTES, SECTION_LINKS, SECTION_NODES};
 use svocast::store::SubspaceLink;
 
 fn svocast(args: &[&str]) -> Output {
@@ -73,31 +73,6 @@ fn section(b: &[u8], kind: u32) -> (usize, usize, usize) {
         .find(|&(_, o)| u32_at(b, o) == kind)
         .map(|(i, o)| (i, u64_at(b, o + 8) as usize, u64_at(b, o + 16) as usize))
         .expect("section present")
-}
-
-/// Recomputes every checksum of an uncompressed file, as an attacker would:
-/// each page's, the page checksum table's, the level counts', the links' and
-/// the header's. Whatever was changed then passes every CRC.
-fn reseal(b: &mut [u8]) {
-    let (page_size, slots) = (u32_at(b, 20) as usize, u64_at(b, 48) as usize);
-    let (_, nodes, _) = section(b, SECTION_NODES);
-    let (_, crcs, crcs_len) = section(b, SECTION_PAGE_CRCS);
-    let nb = NODE_BYTES as usize;
-    for p in 0..crcs_len / 4 {
-        let (start, end) = (p * page_size, ((p + 1) * page_size).min(slots));
-        let crc = crc32fast::hash(&b[nodes + start * nb..nodes + end * nb]);
-        b[crcs + 4 * p..crcs + 4 * p + 4].copy_from_slice(&crc.to_le_bytes());
-    }
-    for kind in [SECTION_PAGE_CRCS, SECTION_LEVELS, SECTION_LINKS] {
-        let (i, o, len) = section(b, kind);
-        let crc = crc32fast::hash(&b[o..o + len]);
-        let at = HEADER_BYTES + i * SECTION_BYTES + 24;
-        b[at..at + 4].copy_from_slice(&crc.to_le_bytes());
-    }
-    let header = u32_at(b, 12) as usize;
-    b[68..72].fill(0);
-    let crc = crc32fast::hash(&b[..header]);
-    b[68..72].copy_from_slice(&crc.to_le_bytes());
 }
 
 /// The file's SubspaceLinks, and where the link table starts.

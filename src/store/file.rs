@@ -847,6 +847,90 @@ impl SvoFile {
     }
 }
 
+/// Recomputes every checksum of the `.svo` file image `b` in place, as a forger
+/// would: each page's (uncompressed pages by their slots, LZ4 pages through the
+/// page index), then each section's but the node pages' (which have none),
+/// then the header's. Whatever was changed then passes every CRC, so only the
+/// structural checks can find it: for tests and fuzzing. Fields that do not
+/// fit `b` are left alone; it never panics, whatever `b` holds.
+#[doc(hidden)]
+pub fn reseal(b: &mut [u8]) {
+    let get32 = |b: &[u8], o: usize| b.get(o..o.checked_add(4)?).map(|s| u32_at(s, 0));
+    let get64 = |b: &[u8], o: usize| b.get(o..o.checked_add(8)?).map(|s| u64_at(s, 0));
+    let Some(count) = get32(b, 64) else { return };
+    // (where the entry is, the entry), as the reader decodes it.
+    let sections: Vec<(usize, Section)> = (0..(count as usize).min(64))
+        .map(|i| HEADER_BYTES + i * SECTION_BYTES)
+        .filter_map(|o| {
+            let e = b.get(o..o + SECTION_BYTES)?;
+            let s = Section {
+                kind: u32_at(e, 0),
+                layout: u32_at(e, 4),
+                offset: u64_at(e, 8),
+                length: u64_at(e, 16),
+                crc: u32_at(e, 24),
+                codec: u32_at(e, 28),
+            };
+            Some((o, s))
+        })
+        .collect();
+    let size = b.len() as u64;
+    let within = |start: u64, len: u64| -> Option<Range<usize>> {
+        let end = start.checked_add(len)?;
+        (end <= size).then_some(start as usize..end as usize)
+    };
+    // The reader takes the first section of a kind.
+    let first = |kind: u32| sections.iter().map(|(_, s)| *s).find(|s| s.kind == kind);
+    let (page_size, slots) = (get32(b, 20).unwrap_or(0) as u64, get64(b, 48).unwrap_or(0));
+    if let (Some(nodes), Some(crcs)) = (first(SECTION_NODES), first(SECTION_PAGE_CRCS)) {
+        let index: Option<Vec<(u64, u64)>> = match Codec::from_code(nodes.codec) {
+            Some(Codec::Lz4) => first(SECTION_PAGE_INDEX).and_then(|s| within(s.offset, s.length)).map(|r| {
+                b[r].chunks_exact(INDEX_ENTRY_BYTES).map(|c| (u64_at(c, 0), u64_at(c, 8))).collect()
+            }),
+            _ => None,
+        };
+        let page = |p: u64| -> Option<Range<usize>> {
+            let (start, len) = match &index {
+                None if page_size == 0 => return None,
+                None => {
+                    let first = p.checked_mul(page_size)?;
+                    let end = first.checked_add(page_size)?.min(slots);
+                    let (at, len) =
+                        (first.checked_mul(NODE_BYTES)?, end.checked_sub(first)?.checked_mul(NODE_BYTES)?);
+                    (nodes.offset.checked_add(at)?, len)
+                }
+                Some(ix) => {
+                    let &(o, l) = ix.get(p as usize)?;
+                    (nodes.offset.checked_add(o)?, l)
+                }
+            };
+            within(start, len)
+        };
+        if let Some(table) = within(crcs.offset, crcs.length) {
+            for p in 0..(table.len() / 4) as u64 {
+                if let Some(r) = page(p) {
+                    let crc = crc32fast::hash(&b[r]);
+                    let at = table.start + 4 * p as usize;
+                    b[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+                }
+            }
+        }
+    }
+    for (entry, s) in &sections {
+        if s.kind != SECTION_NODES {
+            if let Some(r) = within(s.offset, s.length) {
+                let crc = crc32fast::hash(&b[r]);
+                b[entry + 24..entry + 28].copy_from_slice(&crc.to_le_bytes());
+            }
+        }
+    }
+    if let Some(header) = get32(b, 12).map(|n| n as usize).filter(|&n| n >= HEADER_BYTES && n <= b.len()) {
+        b[68..72].fill(0);
+        let crc = crc32fast::hash(&b[..header]);
+        b[68..72].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
 /// Reads a whole `.svo` file into flat arrays, checking every checksum and
 /// every page's descriptors, as a full load through the page store does.
 pub fn read(path: &Path) -> Result<Octree, SvoError> {
@@ -952,6 +1036,47 @@ mod tests {
         assert!(e.contains("damaged"), "{e}");
     }
 
+    /// Resealing undoes what damage did to the checksums, for both codecs: a
+    /// changed header field, a page checksum and a page's bytes all pass again,
+    /// and the change is what the file then holds.
+    #[test]
+    fn reseal_makes_a_changed_file_pass_every_checksum() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        let t = sample_tree();
+        for codec in [Codec::None, Codec::Lz4] {
+            write_with(&t, &p, WriteOptions { page_size: 64, codec }).unwrap();
+            let good = std::fs::read(&p).unwrap();
+            let f = SvoFile::open(&p).unwrap();
+            let crcs = f.header.section(SECTION_PAGE_CRCS).unwrap().offset as usize;
+            let attr = f.page_bytes(1).start as usize + 64 * DESC_BYTES as usize;
+            drop(f);
+            let mut b = good.clone();
+            b[36..40].copy_from_slice(&9.5f32.to_le_bytes());
+            b[crcs + 4] ^= 0x40;
+            if codec == Codec::None {
+                // The first attribute of page 1: its colour's red byte.
+                b[attr] ^= 0x01;
+            }
+            std::fs::write(&p, &b).unwrap();
+            assert!(read(&p).is_err());
+            reseal(&mut b);
+            std::fs::write(&p, &b).unwrap();
+            let back = read(&p).unwrap_or_else(|e| panic!("{codec:?}: {e}"));
+            assert_eq!(back.root.size, 9.5);
+            let changed = back.attrs[64] != super::super::relayout(&t, 64).attrs[64];
+            assert_eq!(changed, codec == Codec::None);
+            // The untouched file is left as it was.
+            let mut same = good.clone();
+            reseal(&mut same);
+            assert_eq!(same, good, "{codec:?}");
+        }
+        // Anything at all: no panic.
+        for n in [0, 12, 71, 72, 200] {
+            reseal(&mut vec![0xff; n]);
+        }
+    }
+
     /// A page whose checksum was forged to match still cannot make a node
     /// name children outside one page after it: the descriptor check catches it.
     #[test]
@@ -961,9 +1086,6 @@ mod tests {
         let t = sample_tree();
         write(&t, &p, 64).unwrap();
         let f = SvoFile::open(&p).unwrap();
-        let crcs = *f.header.section(SECTION_PAGE_CRCS).unwrap();
-        let crcs_entry = f.header.sections.iter().position(|s| s.kind == SECTION_PAGE_CRCS).unwrap();
-        let header_bytes = f.header.bytes() as usize;
         let slots = f.header.slot_count as u32;
         let re = super::super::relayout(&t, 64);
         let inner = (1..re.slots()).find(|&i| re.nodes[i].child_count() >= 2).unwrap();
@@ -976,15 +1098,7 @@ mod tests {
             let at = page_range.start as usize + (inner % 64) * DESC_BYTES as usize;
             b[at..at + 4].copy_from_slice(&first.to_le_bytes());
             // Forge the page's checksum, the checksum table's, and the header's.
-            let crc = crc32fast::hash(&b[page_range.start as usize..page_range.end as usize]);
-            let crcs_at = crcs.offset as usize;
-            b[crcs_at + 4 * page as usize..][..4].copy_from_slice(&crc.to_le_bytes());
-            let table_crc = crc32fast::hash(&b[crcs_at..crcs_at + crcs.length as usize]);
-            b[HEADER_BYTES + crcs_entry * SECTION_BYTES + 24..][..4]
-                .copy_from_slice(&table_crc.to_le_bytes());
-            b[68..72].fill(0);
-            let header_crc = crc32fast::hash(&b[..header_bytes]);
-            b[68..72].copy_from_slice(&header_crc.to_le_bytes());
+            reseal(&mut b);
             std::fs::write(&p, &b).unwrap();
             let e = read(&p).unwrap_err().to_string();
             assert!(e.contains(&format!("node {inner} names children outside")), "first {first}: {e}");
