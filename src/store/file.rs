@@ -650,7 +650,9 @@ impl SvoFile {
             return Err(damaged(path, "the level count table has the wrong size", None, levels_range));
         }
         let nodes_per_level: Vec<u64> = levels_bytes.chunks_exact(8).map(|c| u64_at(c, 0)).collect();
-        if nodes_per_level.iter().sum::<u64>() != h.node_count {
+        // Checked: counts that wrap around could add up to anything.
+        let total = nodes_per_level.iter().try_fold(0u64, |sum, &c| sum.checked_add(c));
+        if total != Some(h.node_count) {
             return Err(damaged(
                 path,
                 "the level counts do not add up to the node count",
@@ -1075,6 +1077,27 @@ mod tests {
         for n in [0, 12, 71, 72, 200] {
             reseal(&mut vec![0xff; n]);
         }
+    }
+
+    /// Level counts whose sum wraps around to the node count (two of them
+    /// raised by 2^63, checksums forged) are damage, not an overflow (found by
+    /// fuzzing, fuzz/seeds/svo through svo_resealed).
+    #[test]
+    fn level_counts_that_overflow_are_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        write(&sample_tree(), &p, 64).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        let levels = SvoFile::open(&p).unwrap().header.section(SECTION_LEVELS).unwrap().offset as usize;
+        for level in [0, 1] {
+            let at = levels + 8 * level;
+            let c = u64_at(&b, at).wrapping_add(1 << 63);
+            b[at..at + 8].copy_from_slice(&c.to_le_bytes());
+        }
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        let e = read(&p).unwrap_err().to_string();
+        assert!(e.contains("t.svo") && e.contains("the level counts do not add up to the node count"), "{e}");
     }
 
     /// A page whose checksum was forged to match still cannot make a node
