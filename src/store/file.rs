@@ -306,7 +306,7 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     // Padding fills at most seven slots at the end of a page (a sibling group
     // that did not fit), and node indices are u32.
     let padding_ok = h.slot_count >= h.node_count
-        && h.slot_count - h.node_count <= 7 * h.page_count
+        && h.slot_count - h.node_count <= h.page_count.saturating_mul(7)
         && h.slot_count <= u32::MAX as u64;
     if h.page_size < MIN_PAGE_SIZE || h.page_count != h.slot_count.div_ceil(h.page_size as u64) || !padding_ok
     {
@@ -1098,6 +1098,29 @@ mod tests {
         std::fs::write(&p, &b).unwrap();
         let e = read(&p).unwrap_err().to_string();
         assert!(e.contains("t.svo") && e.contains("the level counts do not add up to the node count"), "{e}");
+    }
+
+    /// A header claiming more pages than 7 × the count fits in a u64 (checksum
+    /// forged) is damage, not an overflow in the padding check (found by
+    /// fuzzing, svo_resealed and svo_stream; the overflow panics only where
+    /// overflow checks are on, as in `cargo test`).
+    #[test]
+    fn a_page_count_past_u64_over_7_is_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        write(&sample_tree(), &p, 64).unwrap();
+        let good = std::fs::read(&p).unwrap();
+        for pages in [u64::MAX / 7 + 1, u64::MAX] {
+            let mut b = good.clone();
+            b[56..64].copy_from_slice(&pages.to_le_bytes());
+            reseal(&mut b);
+            std::fs::write(&p, &b).unwrap();
+            let e = read(&p).unwrap_err().to_string();
+            assert!(
+                e.contains("t.svo") && e.contains("page count, slot count and node count disagree"),
+                "{e}"
+            );
+        }
     }
 
     /// A page whose checksum was forged to match still cannot make a node
