@@ -107,6 +107,9 @@ impl Default for WriteOptions {
 const DESC_BYTES: u64 = std::mem::size_of::<Descriptor>() as u64;
 /// A page index entry: offset in the node section (u64), stored length (u32), zero (u32).
 const INDEX_ENTRY_BYTES: usize = 16;
+/// The most an LZ4 block expands: its densest code is a run of match-length
+/// bytes of 255, each adding 255 bytes of output.
+const LZ4_MAX_RATIO: u64 = 255;
 
 fn io_err(path: &Path, action: impl Into<String>) -> impl FnOnce(std::io::Error) -> SvoError {
     let (path, action) = (path.to_path_buf(), action.into());
@@ -706,6 +709,20 @@ impl SvoFile {
                     let what = "the page index disagrees with the page count or the node section";
                     return Err(damaged(path, what, None, Some(index_s.range())));
                 }
+                // A page stored in fewer bytes than LZ4 can expand to its slots
+                // is damage, found before a whole load sizes its arrays by the
+                // slot count: memory follows what the file holds (a 20 KB file
+                // claiming 200 pages of 2^20 slots would take 2.5 GB).
+                let short =
+                    (0..h.page_count).find(|&p| h.page_bytes(p) > LZ4_MAX_RATIO * entries[p as usize].1);
+                if let Some(p) = short {
+                    let (at, stored) = (index_s.offset + p * INDEX_ENTRY_BYTES as u64, entries[p as usize].1);
+                    let what = format!(
+                        "page {p} is stored in {stored} bytes, too few to decompress to its {} bytes",
+                        h.page_bytes(p)
+                    );
+                    return Err(damaged(path, what, Some(p), Some(at..at + INDEX_ENTRY_BYTES as u64)));
+                }
                 Some(entries)
             }
         };
@@ -1121,6 +1138,87 @@ mod tests {
                 "{e}"
             );
         }
+    }
+
+    /// An LZ4 file whose header, links and levels claim 40 full pages of
+    /// 2^20 slots (503 MB of nodes) while its page index stores each page in
+    /// one byte: damage on open, before a whole load sizes anything by the
+    /// claim. A page of zeros, LZ4's best case, stays within the bound.
+    #[test]
+    fn lz4_pages_too_short_for_their_slots_are_damage_on_open() {
+        let ps = MAX_PAGE_SIZE;
+        let zeros = vec![0u8; (ps as u64 * NODE_BYTES) as usize];
+        assert!(zeros.len() as u64 <= LZ4_MAX_RATIO * lz4_flex::block::compress(&zeros).len() as u64);
+        let pages = 40u32;
+        let nodes = pages as u64 * ps as u64;
+        let links: Vec<SubspaceLink> = (0..pages)
+            .map(|i| {
+                let mut children = [NONE; 8];
+                for (k, c) in children.iter_mut().enumerate() {
+                    let child = 8 * i + 1 + k as u32;
+                    if child < pages {
+                        *c = child;
+                    }
+                }
+                let (parent, start_parent) = if i == 0 { (NONE, NONE) } else { ((i - 1) / 8, 0) };
+                SubspaceLink {
+                    subspace_depth: 0,
+                    subspace_planes: [0; 3],
+                    node_count: ps,
+                    start_node: i * ps,
+                    start_node_parent: start_parent,
+                    start_node_parent_child_index: 0,
+                    start_node_depth: 1,
+                    parent,
+                    children,
+                    subspace_cell: [0; 3],
+                }
+            })
+            .collect();
+        let index: Vec<u8> =
+            (0..pages as u64).flat_map(|p| [p.to_le_bytes(), 1u64.to_le_bytes()]).flatten().collect();
+        let levels: Vec<u8> = [1u64, nodes - 1].iter().flat_map(|c| c.to_le_bytes()).collect();
+        let bodies: [(u32, Vec<u8>); 5] = [
+            (SECTION_NODES, vec![0; pages as usize]),
+            (SECTION_PAGE_INDEX, index),
+            (SECTION_LINKS, bytemuck::cast_slice(&links).to_vec()),
+            (SECTION_PAGE_CRCS, vec![0; 4 * pages as usize]),
+            (SECTION_LEVELS, levels),
+        ];
+        let mut header = Header {
+            version: VERSION,
+            levels: 1,
+            page_size: ps,
+            root: RootCube { min: Vec3::ZERO, size: 1.0 },
+            node_count: nodes,
+            slot_count: nodes,
+            page_count: pages as u64,
+            sections: Vec::new(),
+        };
+        let mut offset = (HEADER_BYTES + bodies.len() * SECTION_BYTES) as u64;
+        for (kind, body) in &bodies {
+            let (layout, codec) = if *kind == SECTION_NODES { (LAYOUT_COMPACT_PAGES, 1) } else { (0, 0) };
+            header.sections.push(Section {
+                kind: *kind,
+                layout,
+                offset,
+                length: body.len() as u64,
+                crc: 0,
+                codec,
+            });
+            offset += body.len() as u64;
+        }
+        let mut b = encode_header(&header);
+        bodies.iter().for_each(|(_, body)| b.extend_from_slice(body));
+        reseal(&mut b);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("claim.svo");
+        std::fs::write(&p, &b).unwrap();
+        let e = SvoFile::open(&p).err().expect("refused on open").to_string();
+        assert!(
+            e.contains("claim.svo") && e.contains("page 0 is stored in 1 bytes, too few to decompress"),
+            "{e}"
+        );
     }
 
     /// A page whose checksum was forged to match still cannot make a node
