@@ -107,6 +107,9 @@ impl Default for WriteOptions {
 const DESC_BYTES: u64 = std::mem::size_of::<Descriptor>() as u64;
 /// A page index entry: offset in the node section (u64), stored length (u32), zero (u32).
 const INDEX_ENTRY_BYTES: usize = 16;
+/// The most an LZ4 block expands: its densest code is a run of match-length
+/// bytes of 255, each adding 255 bytes of output.
+const LZ4_MAX_RATIO: u64 = 255;
 
 fn io_err(path: &Path, action: impl Into<String>) -> impl FnOnce(std::io::Error) -> SvoError {
     let (path, action) = (path.to_path_buf(), action.into());
@@ -306,7 +309,7 @@ pub fn read_header<R: Read + Seek>(r: &mut R, path: &Path, file_len: u64) -> Res
     // Padding fills at most seven slots at the end of a page (a sibling group
     // that did not fit), and node indices are u32.
     let padding_ok = h.slot_count >= h.node_count
-        && h.slot_count - h.node_count <= 7 * h.page_count
+        && h.slot_count - h.node_count <= h.page_count.saturating_mul(7)
         && h.slot_count <= u32::MAX as u64;
     if h.page_size < MIN_PAGE_SIZE || h.page_count != h.slot_count.div_ceil(h.page_size as u64) || !padding_ok
     {
@@ -650,7 +653,9 @@ impl SvoFile {
             return Err(damaged(path, "the level count table has the wrong size", None, levels_range));
         }
         let nodes_per_level: Vec<u64> = levels_bytes.chunks_exact(8).map(|c| u64_at(c, 0)).collect();
-        if nodes_per_level.iter().sum::<u64>() != h.node_count {
+        // Checked: counts that wrap around could add up to anything.
+        let total = nodes_per_level.iter().try_fold(0u64, |sum, &c| sum.checked_add(c));
+        if total != Some(h.node_count) {
             return Err(damaged(
                 path,
                 "the level counts do not add up to the node count",
@@ -703,6 +708,20 @@ impl SvoFile {
                 {
                     let what = "the page index disagrees with the page count or the node section";
                     return Err(damaged(path, what, None, Some(index_s.range())));
+                }
+                // A page stored in fewer bytes than LZ4 can expand to its slots
+                // is damage, found before a whole load sizes its arrays by the
+                // slot count: memory follows what the file holds (a 20 KB file
+                // claiming 200 pages of 2^20 slots would take 2.5 GB).
+                let short =
+                    (0..h.page_count).find(|&p| h.page_bytes(p) > LZ4_MAX_RATIO * entries[p as usize].1);
+                if let Some(p) = short {
+                    let (at, stored) = (index_s.offset + p * INDEX_ENTRY_BYTES as u64, entries[p as usize].1);
+                    let what = format!(
+                        "page {p} is stored in {stored} bytes, too few to decompress to its {} bytes",
+                        h.page_bytes(p)
+                    );
+                    return Err(damaged(path, what, Some(p), Some(at..at + INDEX_ENTRY_BYTES as u64)));
                 }
                 Some(entries)
             }
@@ -847,6 +866,90 @@ impl SvoFile {
     }
 }
 
+/// Recomputes every checksum of the `.svo` file image `b` in place, as a forger
+/// would: each page's (uncompressed pages by their slots, LZ4 pages through the
+/// page index), then each section's but the node pages' (which have none),
+/// then the header's. Whatever was changed then passes every CRC, so only the
+/// structural checks can find it: for tests and fuzzing. Fields that do not
+/// fit `b` are left alone; it never panics, whatever `b` holds.
+#[doc(hidden)]
+pub fn reseal(b: &mut [u8]) {
+    let get32 = |b: &[u8], o: usize| b.get(o..o.checked_add(4)?).map(|s| u32_at(s, 0));
+    let get64 = |b: &[u8], o: usize| b.get(o..o.checked_add(8)?).map(|s| u64_at(s, 0));
+    let Some(count) = get32(b, 64) else { return };
+    // (where the entry is, the entry), as the reader decodes it.
+    let sections: Vec<(usize, Section)> = (0..(count as usize).min(64))
+        .map(|i| HEADER_BYTES + i * SECTION_BYTES)
+        .filter_map(|o| {
+            let e = b.get(o..o + SECTION_BYTES)?;
+            let s = Section {
+                kind: u32_at(e, 0),
+                layout: u32_at(e, 4),
+                offset: u64_at(e, 8),
+                length: u64_at(e, 16),
+                crc: u32_at(e, 24),
+                codec: u32_at(e, 28),
+            };
+            Some((o, s))
+        })
+        .collect();
+    let size = b.len() as u64;
+    let within = |start: u64, len: u64| -> Option<Range<usize>> {
+        let end = start.checked_add(len)?;
+        (end <= size).then_some(start as usize..end as usize)
+    };
+    // The reader takes the first section of a kind.
+    let first = |kind: u32| sections.iter().map(|(_, s)| *s).find(|s| s.kind == kind);
+    let (page_size, slots) = (get32(b, 20).unwrap_or(0) as u64, get64(b, 48).unwrap_or(0));
+    if let (Some(nodes), Some(crcs)) = (first(SECTION_NODES), first(SECTION_PAGE_CRCS)) {
+        let index: Option<Vec<(u64, u64)>> = match Codec::from_code(nodes.codec) {
+            Some(Codec::Lz4) => first(SECTION_PAGE_INDEX).and_then(|s| within(s.offset, s.length)).map(|r| {
+                b[r].chunks_exact(INDEX_ENTRY_BYTES).map(|c| (u64_at(c, 0), u64_at(c, 8))).collect()
+            }),
+            _ => None,
+        };
+        let page = |p: u64| -> Option<Range<usize>> {
+            let (start, len) = match &index {
+                None if page_size == 0 => return None,
+                None => {
+                    let first = p.checked_mul(page_size)?;
+                    let end = first.checked_add(page_size)?.min(slots);
+                    let (at, len) =
+                        (first.checked_mul(NODE_BYTES)?, end.checked_sub(first)?.checked_mul(NODE_BYTES)?);
+                    (nodes.offset.checked_add(at)?, len)
+                }
+                Some(ix) => {
+                    let &(o, l) = ix.get(p as usize)?;
+                    (nodes.offset.checked_add(o)?, l)
+                }
+            };
+            within(start, len)
+        };
+        if let Some(table) = within(crcs.offset, crcs.length) {
+            for p in 0..(table.len() / 4) as u64 {
+                if let Some(r) = page(p) {
+                    let crc = crc32fast::hash(&b[r]);
+                    let at = table.start + 4 * p as usize;
+                    b[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+                }
+            }
+        }
+    }
+    for (entry, s) in &sections {
+        if s.kind != SECTION_NODES {
+            if let Some(r) = within(s.offset, s.length) {
+                let crc = crc32fast::hash(&b[r]);
+                b[entry + 24..entry + 28].copy_from_slice(&crc.to_le_bytes());
+            }
+        }
+    }
+    if let Some(header) = get32(b, 12).map(|n| n as usize).filter(|&n| n >= HEADER_BYTES && n <= b.len()) {
+        b[68..72].fill(0);
+        let crc = crc32fast::hash(&b[..header]);
+        b[68..72].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
 /// Reads a whole `.svo` file into flat arrays, checking every checksum and
 /// every page's descriptors, as a full load through the page store does.
 pub fn read(path: &Path) -> Result<Octree, SvoError> {
@@ -952,6 +1055,172 @@ mod tests {
         assert!(e.contains("damaged"), "{e}");
     }
 
+    /// Resealing undoes what damage did to the checksums, for both codecs: a
+    /// changed header field, a page checksum and a page's bytes all pass again,
+    /// and the change is what the file then holds.
+    #[test]
+    fn reseal_makes_a_changed_file_pass_every_checksum() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        let t = sample_tree();
+        for codec in [Codec::None, Codec::Lz4] {
+            write_with(&t, &p, WriteOptions { page_size: 64, codec }).unwrap();
+            let good = std::fs::read(&p).unwrap();
+            let f = SvoFile::open(&p).unwrap();
+            let crcs = f.header.section(SECTION_PAGE_CRCS).unwrap().offset as usize;
+            let attr = f.page_bytes(1).start as usize + 64 * DESC_BYTES as usize;
+            drop(f);
+            let mut b = good.clone();
+            b[36..40].copy_from_slice(&9.5f32.to_le_bytes());
+            b[crcs + 4] ^= 0x40;
+            if codec == Codec::None {
+                // The first attribute of page 1: its colour's red byte.
+                b[attr] ^= 0x01;
+            }
+            std::fs::write(&p, &b).unwrap();
+            assert!(read(&p).is_err());
+            reseal(&mut b);
+            std::fs::write(&p, &b).unwrap();
+            let back = read(&p).unwrap_or_else(|e| panic!("{codec:?}: {e}"));
+            assert_eq!(back.root.size, 9.5);
+            let changed = back.attrs[64] != super::super::relayout(&t, 64).attrs[64];
+            assert_eq!(changed, codec == Codec::None);
+            // The untouched file is left as it was.
+            let mut same = good.clone();
+            reseal(&mut same);
+            assert_eq!(same, good, "{codec:?}");
+        }
+        // Anything at all: no panic.
+        for n in [0, 12, 71, 72, 200] {
+            reseal(&mut vec![0xff; n]);
+        }
+    }
+
+    /// Level counts whose sum wraps around to the node count (two of them
+    /// raised by 2^63, checksums forged) are damage, not an overflow (found by
+    /// fuzzing, fuzz/seeds/svo through svo_resealed).
+    #[test]
+    fn level_counts_that_overflow_are_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        write(&sample_tree(), &p, 64).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        let levels = SvoFile::open(&p).unwrap().header.section(SECTION_LEVELS).unwrap().offset as usize;
+        for level in [0, 1] {
+            let at = levels + 8 * level;
+            let c = u64_at(&b, at).wrapping_add(1 << 63);
+            b[at..at + 8].copy_from_slice(&c.to_le_bytes());
+        }
+        reseal(&mut b);
+        std::fs::write(&p, &b).unwrap();
+        let e = read(&p).unwrap_err().to_string();
+        assert!(e.contains("t.svo") && e.contains("the level counts do not add up to the node count"), "{e}");
+    }
+
+    /// A header claiming more pages than 7 × the count fits in a u64 (checksum
+    /// forged) is damage, not an overflow in the padding check (found by
+    /// fuzzing, svo_resealed and svo_stream; the overflow panics only where
+    /// overflow checks are on, as in `cargo test`).
+    #[test]
+    fn a_page_count_past_u64_over_7_is_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        write(&sample_tree(), &p, 64).unwrap();
+        let good = std::fs::read(&p).unwrap();
+        for pages in [u64::MAX / 7 + 1, u64::MAX] {
+            let mut b = good.clone();
+            b[56..64].copy_from_slice(&pages.to_le_bytes());
+            reseal(&mut b);
+            std::fs::write(&p, &b).unwrap();
+            let e = read(&p).unwrap_err().to_string();
+            assert!(
+                e.contains("t.svo") && e.contains("page count, slot count and node count disagree"),
+                "{e}"
+            );
+        }
+    }
+
+    /// An LZ4 file whose header, links and levels claim 40 full pages of
+    /// 2^20 slots (503 MB of nodes) while its page index stores each page in
+    /// one byte: damage on open, before a whole load sizes anything by the
+    /// claim. A page of zeros, LZ4's best case, stays within the bound.
+    #[test]
+    fn lz4_pages_too_short_for_their_slots_are_damage_on_open() {
+        let ps = MAX_PAGE_SIZE;
+        let zeros = vec![0u8; (ps as u64 * NODE_BYTES) as usize];
+        assert!(zeros.len() as u64 <= LZ4_MAX_RATIO * lz4_flex::block::compress(&zeros).len() as u64);
+        let pages = 40u32;
+        let nodes = pages as u64 * ps as u64;
+        let links: Vec<SubspaceLink> = (0..pages)
+            .map(|i| {
+                let mut children = [NONE; 8];
+                for (k, c) in children.iter_mut().enumerate() {
+                    let child = 8 * i + 1 + k as u32;
+                    if child < pages {
+                        *c = child;
+                    }
+                }
+                let (parent, start_parent) = if i == 0 { (NONE, NONE) } else { ((i - 1) / 8, 0) };
+                SubspaceLink {
+                    subspace_depth: 0,
+                    subspace_planes: [0; 3],
+                    node_count: ps,
+                    start_node: i * ps,
+                    start_node_parent: start_parent,
+                    start_node_parent_child_index: 0,
+                    start_node_depth: 1,
+                    parent,
+                    children,
+                    subspace_cell: [0; 3],
+                }
+            })
+            .collect();
+        let index: Vec<u8> =
+            (0..pages as u64).flat_map(|p| [p.to_le_bytes(), 1u64.to_le_bytes()]).flatten().collect();
+        let levels: Vec<u8> = [1u64, nodes - 1].iter().flat_map(|c| c.to_le_bytes()).collect();
+        let bodies: [(u32, Vec<u8>); 5] = [
+            (SECTION_NODES, vec![0; pages as usize]),
+            (SECTION_PAGE_INDEX, index),
+            (SECTION_LINKS, bytemuck::cast_slice(&links).to_vec()),
+            (SECTION_PAGE_CRCS, vec![0; 4 * pages as usize]),
+            (SECTION_LEVELS, levels),
+        ];
+        let mut header = Header {
+            version: VERSION,
+            levels: 1,
+            page_size: ps,
+            root: RootCube { min: Vec3::ZERO, size: 1.0 },
+            node_count: nodes,
+            slot_count: nodes,
+            page_count: pages as u64,
+            sections: Vec::new(),
+        };
+        let mut offset = (HEADER_BYTES + bodies.len() * SECTION_BYTES) as u64;
+        for (kind, body) in &bodies {
+            let (layout, codec) = if *kind == SECTION_NODES { (LAYOUT_COMPACT_PAGES, 1) } else { (0, 0) };
+            header.sections.push(Section {
+                kind: *kind,
+                layout,
+                offset,
+                length: body.len() as u64,
+                crc: 0,
+                codec,
+            });
+            offset += body.len() as u64;
+        }
+        let mut b = encode_header(&header);
+        bodies.iter().for_each(|(_, body)| b.extend_from_slice(body));
+        reseal(&mut b);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("claim.svo");
+        std::fs::write(&p, &b).unwrap();
+        let e = SvoFile::open(&p).err().expect("refused on open").to_string();
+        assert!(
+            e.contains("claim.svo") && e.contains("page 0 is stored in 1 bytes, too few to decompress"),
+            "{e}"
+        );
+    }
+
     /// A page whose checksum was forged to match still cannot make a node
     /// name children outside one page after it: the descriptor check catches it.
     #[test]
@@ -961,9 +1230,6 @@ mod tests {
         let t = sample_tree();
         write(&t, &p, 64).unwrap();
         let f = SvoFile::open(&p).unwrap();
-        let crcs = *f.header.section(SECTION_PAGE_CRCS).unwrap();
-        let crcs_entry = f.header.sections.iter().position(|s| s.kind == SECTION_PAGE_CRCS).unwrap();
-        let header_bytes = f.header.bytes() as usize;
         let slots = f.header.slot_count as u32;
         let re = super::super::relayout(&t, 64);
         let inner = (1..re.slots()).find(|&i| re.nodes[i].child_count() >= 2).unwrap();
@@ -976,15 +1242,7 @@ mod tests {
             let at = page_range.start as usize + (inner % 64) * DESC_BYTES as usize;
             b[at..at + 4].copy_from_slice(&first.to_le_bytes());
             // Forge the page's checksum, the checksum table's, and the header's.
-            let crc = crc32fast::hash(&b[page_range.start as usize..page_range.end as usize]);
-            let crcs_at = crcs.offset as usize;
-            b[crcs_at + 4 * page as usize..][..4].copy_from_slice(&crc.to_le_bytes());
-            let table_crc = crc32fast::hash(&b[crcs_at..crcs_at + crcs.length as usize]);
-            b[HEADER_BYTES + crcs_entry * SECTION_BYTES + 24..][..4]
-                .copy_from_slice(&table_crc.to_le_bytes());
-            b[68..72].fill(0);
-            let header_crc = crc32fast::hash(&b[..header_bytes]);
-            b[68..72].copy_from_slice(&header_crc.to_le_bytes());
+            reseal(&mut b);
             std::fs::write(&p, &b).unwrap();
             let e = read(&p).unwrap_err().to_string();
             assert!(e.contains(&format!("node {inner} names children outside")), "first {first}: {e}");
