@@ -297,9 +297,17 @@ impl Loader {
         (found.into_iter().map(|(_, i)| i).collect(), depth)
     }
 
+    /// Frees the slots of retired snapshots no reader holds any more, oldest
+    /// first (a slot retired with one snapshot is in the older ones too).
     fn reclaim(&mut self) {
-        while let Some((snap, _)) = self.retired.front() {
-            if Arc::strong_count(snap) > 1 {
+        while let Some((snap, _)) = self.retired.front_mut() {
+            // `get_mut` succeeds only for the last reference (arc-swap counts
+            // its guards on the old snapshot before `swap` returns it), and its
+            // acquire load of the count synchronizes with each reader's release
+            // of theirs: the readers' reads of these slots happen before the
+            // loader writes into them. `strong_count` is a relaxed load and does
+            // not order them; only dropping the last reference did.
+            if Arc::get_mut(snap).is_none() {
                 break;
             }
             let (_, slots) = self.retired.pop_front().unwrap();
@@ -357,8 +365,13 @@ impl Loader {
             let slot = self.free.pop().expect("counted above");
             let slots = self.file.page_nodes(p as u64);
             let n = (slots.end - slots.start) as usize;
-            // SAFETY: a free slot is referenced by no published table, and the
-            // loader holds no other reference into it.
+            // SAFETY: a free slot is one no table names (never used, or retired
+            // and reclaimed: dropped from the table, and every snapshot that
+            // named it released, in an order `reclaim` makes happen before this
+            // write); it is published only after this read, by the swap in
+            // `publish` (release, and readers load with acquire). The loader
+            // holds no other reference into it: `nodes` and `attrs` are in two
+            // pools, and both end with this iteration.
             let (nodes, attrs) = unsafe {
                 (
                     self.pools.nodes.slot_mut_unpublished(slot as usize, n),
@@ -444,7 +457,7 @@ impl Loader {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::octree::Octree;
     use crate::render::{trace_frame, Camera, Frame, Targets};
@@ -474,7 +487,181 @@ mod tests {
         ]
     }
 
+    /// 80 voxels scattered over 4 levels, in pages of 16 nodes: 14 pages, and
+    /// octants whose links fill three slots at depths 2 to 4. Small enough for
+    /// Miri, and built without rayon, whose crossbeam-epoch Miri's Stacked
+    /// Borrows rejects (crossbeam-rs/crossbeam#545; it passes Tree Borrows).
+    pub(crate) fn tiny_file(dir: &Path) -> (std::path::PathBuf, Octree) {
+        let t = random_tree(&mut Rng(21), RootCube { min: Vec3::splat(-1.0), size: 2.0 }, 4, 80, 1);
+        let p = dir.join("tiny.svo");
+        file::write(&t, &p, 16).unwrap();
+        (p.clone(), file::read(&p).unwrap())
+    }
+
+    /// Checks every node and attribute of every page `snap`'s table names
+    /// against the file's; returns the pages checked.
+    pub(crate) fn assert_pages_hold_the_file(snap: &Snapshot, flat: &Octree) -> usize {
+        use crate::octree::NodeStore;
+        let ps = snap.page_size as usize;
+        let mut pages = 0;
+        for (p, &slot) in snap.table.iter().enumerate().filter(|(_, &s)| s != NOT_LOADED) {
+            for i in p * ps..((p + 1) * ps).min(flat.nodes.len()) {
+                let v = snap.version;
+                assert_eq!(
+                    snap.node(i as u32),
+                    flat.nodes[i],
+                    "node {i}, page {p}, slot {slot}, version {v}"
+                );
+                assert_eq!(
+                    snap.attributes(i as u32),
+                    flat.attrs[i],
+                    "node {i}, page {p}, slot {slot}, version {v}"
+                );
+            }
+            pages += 1;
+        }
+        pages
+    }
+
+    /// The eight octants of the root cube as frusta (each a little inside its
+    /// octant, so that cubes beside it, which touch its planes, stay out), then
+    /// everything: requests that swap pages in and out.
+    pub(crate) fn octant_requests(root: &RootCube, depth: u32) -> Vec<Request> {
+        let h = root.size / 2.0;
+        let mut out: Vec<Request> = (0..8)
+            .map(|o| {
+                let lo = root.min + Vec3::new((o & 1) as f32, (o >> 1 & 1) as f32, (o >> 2) as f32) * h;
+                let (lo, hi) = (lo + Vec3::splat(h / 64.0), lo + Vec3::splat(h * 63.0 / 64.0));
+                // x and y on both sides, z on the side of the middle.
+                let z = if o >> 2 == 0 { [0.0, 0.0, -1.0, hi.z] } else { [0.0, 0.0, 1.0, -lo.z] };
+                let planes = [
+                    [1.0, 0.0, 0.0, -lo.x],
+                    [-1.0, 0.0, 0.0, hi.x],
+                    [0.0, 1.0, 0.0, -lo.y],
+                    [0.0, -1.0, 0.0, hi.y],
+                    z,
+                ];
+                Request { eye: lo, frustum: Some(planes), depth }
+            })
+            .collect();
+        out.push(Request::everything(depth));
+        out
+    }
+
+    /// Snapshots held across load steps keep their pages intact while a budget
+    /// of three slots evicts pages and reads others into the freed slots.
     #[test]
+    fn held_snapshots_keep_their_pages_while_a_tiny_budget_evicts_and_reuses_slots() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = tiny_file(dir.path());
+        let mut s = Loader::open(&p, Some(3 * page_bytes(16))).unwrap();
+        assert_eq!(s.pools.slots, 3);
+        let mut held: VecDeque<Arc<Snapshot>> = VecDeque::new();
+        let mut slot_page: Vec<HashSet<usize>> = vec![HashSet::new(); 3];
+        for (i, req) in octant_requests(&s.root(), 4).iter().cycle().take(18).enumerate() {
+            s.step(req, 1 + i % 2);
+            let snap = s.snapshot();
+            for (p, &slot) in snap.table.iter().enumerate().filter(|(_, &s)| s != NOT_LOADED) {
+                slot_page[slot as usize].insert(p);
+            }
+            held.push_back(snap);
+            // Hold the last three snapshots (one held pins its slots), dropping
+            // the oldest sometimes first and sometimes last.
+            if held.len() > 3 {
+                let _ = if i % 3 == 0 { held.pop_back() } else { held.pop_front() };
+            }
+            for h in &held {
+                assert_pages_hold_the_file(h, &flat);
+            }
+        }
+        assert!(s.stats.pages_read > 3, "{} pages read", s.stats.pages_read);
+        assert!(slot_page.iter().any(|p| p.len() > 1), "a slot held different pages: {slot_page:?}");
+        drop(held);
+        s.unload_all();
+        assert_eq!((s.total_page_refs(), s.resident_pages()), (0, 0));
+    }
+
+    /// A reader on another thread checks a snapshot and drops it while the
+    /// loader waits for that snapshot's slots: the loader may write them only
+    /// after the reader's reads (Miri's race detector checks that it does).
+    #[test]
+    fn slots_are_refilled_only_after_the_reader_that_held_them_is_done() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = tiny_file(dir.path());
+        let pages = SvoFile::open(&p).unwrap().header.page_count as usize;
+        // A slot a page: a full load leaves none free.
+        let mut s = Loader::open(&p, Some(pages as u64 * page_bytes(16))).unwrap();
+        assert_eq!(s.pools.slots, pages);
+        let all = Request::everything(4);
+        s.step(&all, usize::MAX);
+        let snap = s.snapshot();
+        assert_eq!(snap.pages_resident, pages);
+        let flat = Arc::new(flat);
+        let reader = {
+            let flat = flat.clone();
+            // The snapshot moves to the reader, which drops it when done.
+            std::thread::spawn(move || assert_pages_hold_the_file(&snap, &flat))
+        };
+        s.unload_all();
+        let mut steps = 0;
+        while s.step(&all, usize::MAX).pending > 0 {
+            steps += 1;
+            assert!(steps < 100_000, "the reader releases its snapshot");
+            // Let the reader run (under Miri, rather than step again).
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        assert_eq!(reader.join().unwrap(), pages);
+        assert_eq!(assert_pages_hold_the_file(&s.snapshot(), &flat), pages);
+        assert_eq!(s.stats.pages_read, 2 * pages as u64);
+    }
+
+    /// Two readers on other threads take published snapshots (counted ones,
+    /// and through arc-swap's uncounted guards, in turn) and check their pages
+    /// while the loader swaps pages through three slots.
+    #[test]
+    fn concurrent_readers_see_only_whole_pages_while_the_loader_evicts() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = tiny_file(dir.path());
+        let flat = Arc::new(flat);
+        let mut s = Loader::open(&p, Some(3 * page_bytes(16))).unwrap();
+        let published = s.published();
+        let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let readers: Vec<_> = (0..2)
+            .map(|r| {
+                let (flat, published, done) = (flat.clone(), published.clone(), done.clone());
+                std::thread::spawn(move || {
+                    let (mut looks, mut versions) = (0, HashSet::new());
+                    while looks < 2 || (looks < 24 && !done.load(std::sync::atomic::Ordering::Relaxed)) {
+                        let v = if (looks + r) % 2 == 0 {
+                            let snap = published.load_full();
+                            assert_pages_hold_the_file(&snap, &flat);
+                            snap.version
+                        } else {
+                            let snap = published.load();
+                            assert_pages_hold_the_file(&snap, &flat);
+                            snap.version
+                        };
+                        versions.insert(v);
+                        looks += 1;
+                        std::thread::yield_now();
+                    }
+                    versions.len()
+                })
+            })
+            .collect();
+        for (i, req) in octant_requests(&s.root(), 4).iter().cycle().take(18).enumerate() {
+            s.step(req, 1 + i % 2);
+            std::thread::yield_now();
+        }
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        for r in readers {
+            assert!(r.join().unwrap() >= 1);
+        }
+        assert!(s.stats.pages_read > 3, "{} pages read", s.stats.pages_read);
+    }
+
+    #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn a_full_load_through_the_store_renders_like_the_flat_octree() {
         let dir = tempfile::tempdir().unwrap();
         let (p, flat) = sample_file(dir.path(), 64);
@@ -490,6 +677,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn streamed_loads_equal_the_full_load_at_their_depth_and_unload_to_zero() {
         let dir = tempfile::tempdir().unwrap();
         let (p, flat) = sample_file(dir.path(), 16);
@@ -516,6 +704,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn a_budget_too_small_for_the_desired_depth_completes_a_shallower_one() {
         let dir = tempfile::tempdir().unwrap();
         let (p, flat) = sample_file(dir.path(), 16);
@@ -535,6 +724,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn the_budget_holds_through_a_fly_through() {
         let dir = tempfile::tempdir().unwrap();
         let (p, flat) = sample_file(dir.path(), 16);
@@ -558,6 +748,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn a_damaged_page_leaves_its_subspace_coarse_and_is_reported_once() {
         let dir = tempfile::tempdir().unwrap();
         let (p, flat) = sample_file(dir.path(), 16);

@@ -154,6 +154,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn full_load_equals_the_in_memory_octree_and_renders_the_same() {
         let t = sample(6, 30);
         let dir = tempfile::tempdir().unwrap();

@@ -219,7 +219,42 @@ mod tests {
         assert_eq!(running.failure(), None, "a live loader has not failed");
     }
 
+    /// The loader thread evicting and refilling three slots while this thread
+    /// reads every published snapshot's pages, at a size Miri runs.
     #[test]
+    fn snapshots_read_on_the_render_thread_hold_the_file_while_the_loader_thread_evicts() {
+        use crate::store::loader::tests::{assert_pages_hold_the_file, octant_requests, tiny_file};
+        let dir = tempfile::tempdir().unwrap();
+        let (p, flat) = tiny_file(dir.path());
+        let streamer =
+            Streamer::start(Loader::open(&p, Some(3 * super::super::pages::page_bytes(16))).unwrap());
+        let (mut looks, mut most) = (0, 0);
+        let t0 = std::time::Instant::now();
+        for req in &octant_requests(&flat.root, 4) {
+            streamer.request(*req);
+            // Read snapshots while the loader works, until it has done this request.
+            loop {
+                let done = streamer.idle() && streamer.pending() == 0;
+                most = most.max(assert_pages_hold_the_file(&streamer.snapshot(), &flat));
+                looks += 1;
+                if done {
+                    break;
+                }
+                assert!(t0.elapsed().as_secs() < 600, "the loader finishes");
+                std::thread::yield_now();
+            }
+        }
+        assert_eq!(
+            assert_pages_hold_the_file(&streamer.snapshot(), &flat),
+            1,
+            "everything, at depth 1: the root page"
+        );
+        assert!(most <= 3, "{most} pages in three slots after {looks} looks");
+        assert!(streamer.stop().stats.pages_read > 3);
+    }
+
+    #[test]
+    #[cfg_attr(miri, ignore = "renders over rayon (Stacked Borrows fails crossbeam-epoch); slow")]
     fn rendering_and_loading_run_concurrently_under_camera_jumps() {
         let dir = tempfile::tempdir().unwrap();
         let mut rng = Rng(31);

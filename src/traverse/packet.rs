@@ -104,7 +104,9 @@ impl<T: Copy, const N: usize> Stack<T, N> {
             return None;
         }
         self.len -= 1;
-        // SAFETY: slots below `len` were written by `push`.
+        // SAFETY: every slot below `len` was written by `push` (which writes
+        // slot `len`, then counts it), and `T: Copy`: the value read out needs
+        // no drop and may stay behind.
         Some(unsafe { self.items[self.len].assume_init() })
     }
 }
@@ -332,6 +334,47 @@ mod tests {
     use crate::traverse::LaneCounters;
     use glam::Vec3;
     use proptest::prelude::{any, proptest, ProptestConfig};
+
+    /// The uninitialised stack returns exactly what was pushed, last first, and
+    /// nothing past it (run under Miri: `assume_init` reads only written slots).
+    #[test]
+    fn the_stack_pops_what_was_pushed_last_first_and_then_nothing() {
+        let mut s: Stack<(u32, f32), 5> = Stack::new();
+        assert_eq!(s.pop(), None);
+        for round in 0..3u32 {
+            for k in 0..5 {
+                s.push((round * 10 + k, k as f32));
+            }
+            assert_eq!(s.pop(), Some((round * 10 + 4, 4.0)));
+            s.push((99, -1.0));
+            assert_eq!(s.pop(), Some((99, -1.0)));
+            for k in (0..4).rev() {
+                assert_eq!(s.pop(), Some((round * 10 + k, k as f32)));
+            }
+            assert_eq!(s.pop(), None);
+        }
+    }
+
+    #[test]
+    #[should_panic]
+    fn the_stack_panics_rather_than_overflow() {
+        let mut s: Stack<u8, 2> = Stack::new();
+        (0..3).for_each(|v| s.push(v));
+    }
+
+    /// The packet traversals (their full-size stacks included) on a tiny tree,
+    /// bit for bit the scalar one's: a size Miri runs.
+    #[test]
+    fn packets_on_a_tiny_tree_match_scalar() {
+        let mut rng = Rng(17);
+        let root = RootCube { min: Vec3::new(-1.0, 0.0, 0.5), size: 2.0 };
+        let t = random_tree(&mut rng, root, 3, 4, 2);
+        for _ in 0..4 {
+            let rays = hard_packet(&mut rng, &root, 3);
+            assert_same::<Packet>(&t, &rays, 3);
+            assert_same::<PacketFast>(&t, &rays, 3);
+        }
+    }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]

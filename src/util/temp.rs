@@ -107,12 +107,14 @@ impl TempPath {
 
     /// Renames the file onto `target`, replacing it; on failure the temporary
     /// file is removed.
-    pub fn persist(self, target: &Path) -> io::Result<()> {
+    pub fn persist(mut self, target: &Path) -> io::Result<()> {
         std::fs::rename(&self.path, target)?;
         // Renamed: nothing is left to remove, only to forget (after the rename,
-        // so that a signal between the two leaves no file behind).
+        // so that a signal between the two leaves no file behind). The empty
+        // path tells drop there is nothing to do: forgetting `self` instead
+        // leaked the path's buffer (a leak Miri reports).
         self.unregister();
-        std::mem::forget(self);
+        self.path = PathBuf::new();
         Ok(())
     }
 
@@ -126,6 +128,9 @@ impl TempPath {
 
 impl Drop for TempPath {
     fn drop(&mut self) {
+        if self.path.as_os_str().is_empty() {
+            return; // persisted
+        }
         let _ = std::fs::remove_file(&self.path);
         self.unregister();
     }
