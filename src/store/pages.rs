@@ -236,8 +236,9 @@ mod tests {
             })
             .collect();
         let mut free: Vec<usize> = (1..SLOTS).collect();
-        let mut retired: std::collections::VecDeque<(Arc<Vec<(usize, u64)>>, Option<usize>)> =
-            Default::default();
+        // A replaced table (slot, tag pairs) and the slot it dropped, if any.
+        type Retired = (Arc<Vec<(usize, u64)>>, Option<usize>);
+        let mut retired: std::collections::VecDeque<Retired> = Default::default();
         let mut current = vec![(0usize, 1u64)];
         for tag in 2..30u64 {
             // Reclaim released tables' slots in order, as Loader::reclaim does:
