@@ -174,16 +174,14 @@ pub fn voxelize_to_file_within(
         record: Vec::new(),
     };
     let mut build = ChunkedBuild::new(levels);
-    let mut any = false;
     voxelize::for_each_chunk_within(mesh, opts, max_records, |depth, _, voxels| {
-        any = true;
         build.add_chunk(depth, voxels, &mut sink)
     })
     .map_err(|e| match e {
         ChunkError::Voxelize(v) => BuildError::Voxelize(v),
         ChunkError::Sink((d, e)) => spill_err(d)(e),
     })?;
-    if !any {
+    if build.is_empty() {
         return Err(BuildError::Empty(mesh.source.clone()));
     }
     build.finish(&mut sink).map_err(|(d, e)| spill_err(d)(e))?;

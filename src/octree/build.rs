@@ -103,6 +103,12 @@ impl ChunkedBuild {
         self.push(depth, key, node, sink)
     }
 
+    /// Whether no chunk has been added (before [`ChunkedBuild::finish`]: a
+    /// chunk's root waits until then, so some depth holds a node).
+    pub fn is_empty(&self) -> bool {
+        self.pending.iter().all(Vec::is_empty)
+    }
+
     /// Finishes the nodes still waiting, the root last.
     pub fn finish<S: LevelSink>(mut self, sink: &mut S) -> Result<(), S::Error> {
         for d in (0..=self.levels).rev() {
@@ -234,9 +240,7 @@ impl Octree {
         let l = opts.levels as usize + 1;
         let mut sink = MemoryLevels { nodes: vec![Vec::new(); l], attrs: vec![Vec::new(); l] };
         let mut build = ChunkedBuild::new(opts.levels);
-        let mut any = false;
         voxelize::for_each_chunk_within(mesh, opts, max_records, |depth, _, voxels| {
-            any = true;
             build.add_chunk(depth, voxels, &mut sink)
         })
         .map_err(|e| match e {
@@ -244,7 +248,7 @@ impl Octree {
             voxelize::ChunkError::Sink(never) => match never {},
         })?;
         let root = voxelize::root_cube(mesh);
-        if !any {
+        if build.is_empty() {
             return Ok(build_from_voxels(root, opts.levels, &[]));
         }
         let Ok(()) = build.finish(&mut sink);

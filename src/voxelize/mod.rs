@@ -314,8 +314,7 @@ struct Run<'a, F> {
 
 /// The leaf cells triangle `t`'s bounds reach (the candidates of both
 /// methods), per axis.
-fn tri_cells(grid: &Grid, mesh: &Mesh, t: usize) -> [(u32, u32); 3] {
-    let p = grid.triangle(mesh, t);
+fn tri_cells(grid: &Grid, p: &[DVec3; 3]) -> [(u32, u32); 3] {
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
     [0, 1, 2].map(|k| cell_range(lo[k], hi[k], 0, grid.n - 1).unwrap_or((0, 0)))
@@ -326,7 +325,8 @@ fn tri_cells(grid: &Grid, mesh: &Mesh, t: usize) -> [(u32, u32); 3] {
 /// cross in such a cube, and no more than its area and perimeter reach (the
 /// cells meeting a triangle lie in its Minkowski sum with a 2-voxel cube).
 fn tri_estimate(grid: &Grid, mesh: &Mesh, t: usize, region: &Region, side: f64) -> f64 {
-    let r = tri_cells(grid, mesh, t);
+    let p = grid.triangle(mesh, t);
+    let r = tri_cells(grid, &p);
     let mut boxed = 1.0f64;
     for k in 0..3 {
         let (a, b) = (r[k].0.max(region.lo[k]), r[k].1.min(region.hi[k]));
@@ -335,7 +335,6 @@ fn tri_estimate(grid: &Grid, mesh: &Mesh, t: usize, region: &Region, side: f64) 
         }
         boxed *= (b - a + 1) as f64;
     }
-    let p = grid.triangle(mesh, t);
     let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
     let perimeter = (p[1] - p[0]).length() + (p[2] - p[1]).length() + (p[0] - p[2]).length();
     let reach = 3.5 * area + 4.0 * perimeter + 8.0;
@@ -374,7 +373,7 @@ fn for_each_chunk_with<E>(
     let index_of = |c: [u32; 3]| ((c[0] * side + c[1]) * side + c[2]) as usize;
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); chunks.len()];
     for t in 0..mesh.triangles.len() {
-        let r = tri_cells(&grid, mesh, t).map(|(a, b)| (a >> shift, b >> shift));
+        let r = tri_cells(&grid, &grid.triangle(mesh, t)).map(|(a, b)| (a >> shift, b >> shift));
         for x in r[0].0..=r[0].1 {
             for y in r[1].0..=r[1].1 {
                 for z in r[2].0..=r[2].1 {
@@ -503,23 +502,24 @@ impl<E, F: FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>> Run<'_, F> {
         let reaches = |r: &[(u32, u32); 3], c: [u32; 3]| {
             (0..3).all(|k| r[k].0 >> shift <= c[k] && c[k] <= r[k].1 >> shift)
         };
-        let mut counts = [0u64; 8];
-        for &t in &tris {
-            let r = tri_cells(&self.grid, self.mesh, t as usize);
-            for (n, &(_, c)) in counts.iter_mut().zip(&kids) {
-                *n += reaches(&r, c) as u64;
-            }
-        }
+        // Which children each triangle reaches, as a mask over `kids`: one
+        // pass over the triangles' bounds, however many children follow.
+        let reached: Vec<u8> = tris
+            .iter()
+            .map(|&t| {
+                let r = tri_cells(&self.grid, &self.grid.triangle(self.mesh, t as usize));
+                kids.iter().enumerate().fold(0u8, |m, (i, &(_, c))| m | (reaches(&r, c) as u8) << i)
+            })
+            .collect();
+        let counts: [u64; 8] =
+            std::array::from_fn(|i| reached.iter().filter(|&&m| m >> i & 1 == 1).count() as u64);
         let visits: u64 = counts.iter().sum();
         for (i, &(_, c)) in kids.iter().enumerate() {
             if counts[i] == 0 {
                 continue;
             }
-            let mine: Vec<u32> = tris
-                .iter()
-                .copied()
-                .filter(|&t| reaches(&tri_cells(&self.grid, self.mesh, t as usize), c))
-                .collect();
+            let mine: Vec<u32> =
+                tris.iter().zip(&reached).filter(|&(_, &m)| m >> i & 1 == 1).map(|(&t, _)| t).collect();
             self.chunk(depth + 1, c, mine, weight * counts[i] as f64 / visits as f64)?;
         }
         Ok(())
