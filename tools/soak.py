@@ -21,8 +21,9 @@ least that long.
 the window):
 
 * resident node data against the budget, every frame;
-* the process's RSS after the warm-up (--warmup seconds): min, median, max,
-  and the least-squares slope in MB per minute;
+* the process's RSS after the warm-up (--warmup seconds and, when streaming,
+  until the page pools first fill): min, median, max, and the least-squares
+  slope in MB per minute;
 * frame time (frame_ms, pacing included) median, p99, max;
 * stalls, two kinds, each against --stall-ms:
   - a *wait stall*: a frame whose render thread spent longer than --stall-ms
@@ -174,20 +175,30 @@ def cmd_check(a):
     else:
         print("resident: not logged (not streaming)")
 
+    # The warm-up lasts --warmup seconds and, when streaming, until the page
+    # pools first fill (resident data within 1 % of its most): until then the
+    # process is still allocating the budget it was given, which is growth by
+    # design, not a leak.
+    warmup = a.warmup
+    if res:
+        filled = next(num(r, "t_s") for v, r in res if v >= 0.99 * top)
+        if filled > warmup:
+            warmup = filled
+            print(f"warm-up: {a.warmup:g} s, and until the pools filled at {filled:.1f} s")
     rss = [(num(r, "t_s"), num(r, "rss_bytes") / 1e6) for r in rows if num(r, "rss_bytes") is not None]
-    warm = [(t, m) for t, m in rss if t >= a.warmup]
+    warm = [(t, m) for t, m in rss if t >= warmup]
     if len(warm) >= 2:
         ms = [m for _, m in warm]
         k = slope([t / 60 for t, _ in warm], ms)
         print(
-            f"rss: {rss[0][1]:.1f} MB at the first frame; after {a.warmup:g} s ({len(warm)} frames): "
+            f"rss: {rss[0][1]:.1f} MB at the first frame; after {warmup:g} s ({len(warm)} frames): "
             f"min {min(ms):.1f}, median {statistics.median(ms):.1f}, max {max(ms):.1f} MB; "
             f"slope {k:+.3f} MB/min; last {ms[-1]:.1f} MB"
         )
         if k > a.max_rss_slope:
             fails.append(f"rss grows {k:.3f} MB/min after the warm-up")
     else:
-        print(f"rss: not logged, or fewer than 2 frames after {a.warmup:g} s")
+        print(f"rss: not logged, or fewer than 2 frames after {warmup:g} s")
 
     ft = [num(r, "frame_ms") for r in body]
     work = [ft_ - num(r, PACE) for ft_, r in zip(ft, body)]

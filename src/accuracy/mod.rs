@@ -10,6 +10,8 @@
 //! and in voxels of the tree's leaf size, and the normal error is the angle
 //! between the node's normal and the hit triangle's.
 
+#[cfg(feature = "chart")]
+pub mod chart;
 pub mod reference;
 
 pub use reference::{RefFrame, Reference};
@@ -107,6 +109,55 @@ pub struct Summary {
     pub normal_median_deg: f64,
 }
 
+/// The colours of an error heat map ([`error_image`]).
+pub mod heat {
+    /// Neither the octree nor the mesh is hit.
+    pub const BACKGROUND: [u8; 3] = [0, 0, 0];
+    /// The octree hits where the mesh does not (an extra silhouette pixel).
+    pub const EXTRA: [u8; 3] = [230, 25, 25];
+    /// The mesh is hit where the octree is not (a hole).
+    pub const MISSED: [u8; 3] = [255, 255, 255];
+    /// Both hit: the depth error's ramp (viridis), from [`LOW_VOX`] voxel or
+    /// less to [`HIGH_VOX`] voxels or more, on a log scale so that a plane
+    /// leaf's hundredths of a voxel and a cube's voxels both show.
+    pub const RAMP: [[u8; 3]; 5] =
+        [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
+    pub const LOW_VOX: f32 = 1.0 / 64.0;
+    pub const HIGH_VOX: f32 = 4.0;
+}
+
+/// The heat-map colour of a depth error of `vox` voxels.
+fn ramp(vox: f32) -> [u8; 3] {
+    let (lo, hi) = (heat::LOW_VOX.log2(), heat::HIGH_VOX.log2());
+    // NaN (an error of 0/0 cannot occur: `vox` is finite) and 0 go to the low end.
+    let x =
+        ((vox.max(heat::LOW_VOX).log2() - lo) / (hi - lo)).clamp(0.0, 1.0) * (heat::RAMP.len() - 1) as f32;
+    let i = (x as usize).min(heat::RAMP.len() - 2);
+    let f = x - i as f32;
+    let (a, b) = (heat::RAMP[i], heat::RAMP[i + 1]);
+    std::array::from_fn(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * f).round() as u8)
+}
+
+/// The per-pixel error of `frame` (traced with its depth target) against the
+/// reference's picture of the same camera, as RGB8 rows, top to bottom: the
+/// depth error in voxels of size `voxel` on the [`heat`] ramp where both hit,
+/// [`heat::EXTRA`] and [`heat::MISSED`] where only one does, where a user would
+/// rather look than read.
+pub fn error_image(frame: &Frame, reference: &RefFrame, voxel: f32) -> Vec<u8> {
+    assert_eq!(frame.depth.len(), reference.depth.len(), "frames of one camera, with depth");
+    let mut rgb = Vec::with_capacity(frame.depth.len() * 3);
+    for (&d, &truth) in frame.depth.iter().zip(&reference.depth) {
+        let c = match (d.is_finite(), truth.is_finite()) {
+            (true, true) => ramp((d - truth).abs() / voxel),
+            (true, false) => heat::EXTRA,
+            (false, true) => heat::MISSED,
+            (false, false) => heat::BACKGROUND,
+        };
+        rgb.extend_from_slice(&c);
+    }
+    rgb
+}
+
 /// The leaf size of a tree of `levels` in `root`.
 pub fn voxel_size(root: &RootCube, levels: u32) -> f32 {
     root.size / (1u64 << levels) as f32
@@ -176,6 +227,35 @@ mod tests {
             medians.push(s.median_world);
         }
         assert!(medians[1] < medians[0] * 0.5, "7 levels is closer than 5: {medians:?}");
+    }
+
+    #[test]
+    fn the_heat_map_tells_each_kind_of_error_apart() {
+        let v = 0.5;
+        let frame = Frame {
+            width: 6,
+            height: 1,
+            index: vec![1, 1, 1, 1, Hit::MISS_NODE, Hit::MISS_NODE],
+            depth: vec![2.0, 2.0 + v / 8.0, 2.0 + 100.0 * v, 3.0, f32::INFINITY, f32::INFINITY],
+            ..Frame::default()
+        };
+        let inf = f32::INFINITY;
+        let reference = RefFrame {
+            width: 6,
+            height: 1,
+            depth: vec![2.0, 2.0, 2.0, inf, 1.0, inf],
+            normal: vec![Vec3::Z; 6],
+        };
+        let rgb = error_image(&frame, &reference, v);
+        let px: Vec<[u8; 3]> = rgb.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        assert_eq!(px[0], heat::RAMP[0], "no error is the ramp's low end");
+        assert_eq!(px[2], heat::RAMP[4], "errors past HIGH_VOX saturate");
+        // An eighth of a voxel lies strictly inside the ramp, between its ends.
+        assert!(px[1] != heat::RAMP[0] && px[1] != heat::RAMP[4], "{:?}", px[1]);
+        assert_eq!(&px[3..], &[heat::EXTRA, heat::MISSED, heat::BACKGROUND]);
+        // The ramp rises monotonically in its green channel up to its last stop.
+        let greens: Vec<u8> = [0.01, 0.05, 0.2, 0.8, 3.0].iter().map(|&e| ramp(e)[1]).collect();
+        assert!(greens.windows(2).all(|w| w[0] < w[1]), "{greens:?}");
     }
 
     #[test]

@@ -2,49 +2,9 @@
 //! model and resolution), the graphical companion of Table 5.1 (thesis 5.3).
 
 use super::Record;
-use crate::render::output::{write_rgb_image, OutputError};
-use std::path::{Path, PathBuf};
-
-/// Why the chart could not be drawn.
-#[derive(Debug, thiserror::Error)]
-pub enum ChartError {
-    #[error("no TrueType font found for the chart's text; set SVOCAST_FONT to a .ttf file")]
-    NoFont,
-    #[error("the font file is not a usable TrueType font")]
-    BadFont,
-    #[error("drawing the chart: {0}")]
-    Draw(String),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-}
-
-/// Where a TrueType font for the chart's text may be: `SVOCAST_FONT`, then the
-/// usual locations of DejaVu and Liberation. Reading a font file keeps plotters
-/// on pure-Rust text rendering (ab_glyph) rather than fontconfig and freetype.
-fn find_font() -> Result<&'static [u8], ChartError> {
-    let mut candidates: Vec<PathBuf> =
-        std::env::var_os("SVOCAST_FONT").map(PathBuf::from).into_iter().collect();
-    candidates.extend(
-        [
-            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-            "/usr/share/fonts/TTF/DejaVuSans.ttf",
-            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-            "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
-            "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-            "/usr/share/fonts/liberation/LiberationSans-Regular.ttf",
-            "/Library/Fonts/Arial.ttf",
-            "C:\\Windows\\Fonts\\arial.ttf",
-        ]
-        .map(PathBuf::from),
-    );
-    for p in &candidates {
-        if let Ok(bytes) = std::fs::read(p) {
-            // plotters keeps registered fonts for the life of the process.
-            return Ok(Box::leak(bytes.into_boxed_slice()));
-        }
-    }
-    Err(ChartError::NoFont)
-}
+use crate::render::chart::{register_font, ChartError};
+use crate::render::output::write_rgb_image;
+use std::path::Path;
 
 const BAR_COLORS: [(u8, u8, u8); 6] =
     [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75)];
@@ -55,17 +15,7 @@ pub fn draw(path: &Path, records: &[Record]) -> Result<(), ChartError> {
     use plotters::prelude::*;
     use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-    // Whether the font was found and took, once per process (plotters keeps it).
-    static REGISTER: std::sync::OnceLock<Result<(), bool>> = std::sync::OnceLock::new();
-    let registered = REGISTER.get_or_init(|| {
-        let bytes = find_font().map_err(|_| false)?;
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| true)
-    });
-    match registered {
-        Ok(()) => {}
-        Err(false) => return Err(ChartError::NoFont),
-        Err(true) => return Err(ChartError::BadFont),
-    }
+    register_font()?;
 
     let mut groups: Vec<(String, u32, u32)> = Vec::new();
     let mut algos: Vec<&str> = Vec::new();
@@ -82,7 +32,7 @@ pub fn draw(path: &Path, records: &[Record]) -> Result<(), ChartError> {
     let mut buf = vec![0u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        let e = |e: DrawingAreaErrorKind<_>| ChartError::Draw(format!("{e:?}"));
+        let e = ChartError::draw;
         root.fill(&WHITE).map_err(e)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(format!("svocast traversals: Mrays/s ({threads} threads, {cpu})"), ("sans-serif", 22))

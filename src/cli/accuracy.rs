@@ -2,13 +2,14 @@
 //! stop depth buys in accuracy against the mesh and costs in time and memory
 //! (library module `accuracy`).
 
-use super::args::{check_input, show};
+use super::args::{check_input, check_output_not_input, show};
 use super::args::{parse_levels, parse_positive, parse_side, parse_threads};
 use super::{stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use svocast::accuracy::{cameras, voxel_size, Errors, Reference, Summary};
+use svocast::accuracy::{cameras, error_image, voxel_size, Errors, Reference, Summary};
 use svocast::mesh::Mesh;
+use svocast::render::output::write_rgb_image;
 use svocast::render::{model_bounds, time_frames, trace_frame, Frame, Targets};
 use svocast::store::file;
 use svocast::traverse::Algo;
@@ -52,6 +53,19 @@ pub(crate) struct AccuracyArgs {
     /// another ray tracer (the Embree harness's --depth-out).
     #[arg(long, value_name = "DIR")]
     reference_depth: Option<PathBuf>,
+    /// Draw error against time (a Pareto plot: median depth error and
+    /// silhouette mismatch against ms per frame, one series per leaf shape,
+    /// points labelled by levels) to this PNG.
+    #[cfg(feature = "chart")]
+    #[arg(long, value_name = "FILE.png")]
+    chart: Option<PathBuf>,
+    /// Write a per-pixel error heat map of every setting and camera to
+    /// DIR/L<levels>-<method>-<leaf>-stop<depth>-camera<k>.png (DIR is
+    /// created): depth error where both hit, dark purple at 1/64 voxel or
+    /// less through blue and green to yellow at 4 voxels or more (log scale);
+    /// red where only the octree hits, white where only the mesh does.
+    #[arg(long, value_name = "DIR")]
+    error_image: Option<PathBuf>,
 }
 
 /// One measured setting.
@@ -76,6 +90,16 @@ struct Record {
 
 pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
     check_input(&a.mesh, "a mesh (.obj, .ply, .ply.gz)")?;
+    #[cfg(feature = "chart")]
+    if let Some(chart) = &a.chart {
+        check_output_not_input(&a.mesh, chart, "--chart")?;
+        // A name that cannot be written as a PNG fails now, not after the run.
+        svocast::render::ImageFormat::from_path(chart)?;
+    }
+    if let Some(dir) = &a.error_image {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create --error-image", dir.display()))?;
+    }
     let (threads, pool) = thread_pool(a.threads)?;
     let mesh = Mesh::load(&a.mesh)?;
     let t = std::time::Instant::now();
@@ -137,7 +161,8 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             let mut errors = Errors::default();
             let mut ms = 0.0;
             let mut frame = Frame::default();
-            for (cam, truth) in cams.0.iter().zip(&cams.1) {
+            let voxel = voxel_size(&tree.root, levels);
+            for (k, (cam, truth)) in cams.0.iter().zip(&cams.1).enumerate() {
                 pool.install(|| {
                     let t = time_frames(
                         algo,
@@ -152,9 +177,18 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
                     trace_frame(algo, &tree, cam, stop_depth, Targets::default(), &mut frame);
                 });
                 errors.add(&frame, truth, &tree);
+                if let Some(dir) = &a.error_image {
+                    let name =
+                        format!("L{levels}-{}-{}-stop{stop_depth}-camera{k}.png", method.name(), "cube");
+                    write_rgb_image(
+                        &dir.join(name),
+                        frame.width,
+                        frame.height,
+                        error_image(&frame, truth, voxel),
+                    )?;
+                }
             }
             let rays = (a.width as f64) * (a.height as f64) * cams.0.len() as f64;
-            let voxel = voxel_size(&tree.root, levels);
             records.push(Record {
                 levels,
                 method: method.name(),
@@ -177,12 +211,54 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    #[cfg(feature = "chart")]
+    if let Some(path) = &a.chart {
+        chart(path, &a, &records)?;
+    }
     let table = table(&records);
     if a.json {
         eprint!("{table}");
     } else {
         print!("{table}");
     }
+    Ok(())
+}
+
+/// The Pareto plot of `records`, depth error in voxels of a 10-level tree of
+/// the same root (every setting in one unit, whatever its own levels).
+#[cfg(feature = "chart")]
+fn chart(path: &std::path::Path, a: &AccuracyArgs, records: &[Record]) -> Result<()> {
+    use svocast::accuracy::chart::{draw, Point};
+    let levels: Vec<u32> = records.iter().map(|r| r.levels).collect();
+    let points: Vec<Point> = records
+        .iter()
+        .map(|r| Point {
+            series: r.leaf.to_string(),
+            method: r.method.to_string(),
+            label: if r.stop_depth == r.levels {
+                r.levels.to_string()
+            } else {
+                format!("{}@{}", r.levels, r.stop_depth)
+            },
+            ms: (a.width as f64 * a.height as f64) / (r.mrays_per_s * 1e3),
+            median_error: r.errors.median_world / (r.voxel_world * (1u64 << r.levels) as f64 / 1024.0),
+            mismatch: r.errors.extra_hit_share + r.errors.missed_hit_share,
+        })
+        .collect();
+    let name =
+        a.mesh.file_name().map_or_else(|| a.mesh.display().to_string(), |n| n.to_string_lossy().into());
+    let title = format!(
+        "{name}: error against time, {}x{}, {} ({} levels)",
+        a.width,
+        a.height,
+        plural(records.first().map_or(0, |r| r.cameras), "camera"),
+        match (levels.iter().min(), levels.iter().max()) {
+            (Some(lo), Some(hi)) if lo != hi => format!("{lo}-{hi}"),
+            (Some(lo), _) => lo.to_string(),
+            _ => String::new(),
+        }
+    );
+    draw(path, &title, "voxels at 10 levels", &points)?;
     Ok(())
 }
 

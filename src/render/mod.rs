@@ -2,9 +2,12 @@
 //! octree, filling the thesis's two render targets, a node-index buffer and a
 //! depth buffer; a deferred pass then shades each pixel from its node's storage
 //! data. Tiles of pixels are the rayon work items; [`framing`] places the
-//! default camera; [`output`] writes pictures and targets to files.
+//! default camera; [`output`] writes pictures and targets to files; `chart`
+//! (feature `chart`) holds what the charts of `bench` and `accuracy` share.
 
 mod camera;
+#[cfg(feature = "chart")]
+pub mod chart;
 mod frame;
 pub mod framing;
 pub mod output;
