@@ -455,6 +455,10 @@ fn accuracy_reports_error_beside_cost_for_each_setting() {
         "--json",
         "--reference-depth",
         s(d.path()),
+        "--chart",
+        s(&d.path().join("pareto.png")),
+        "--error-image",
+        s(&d.path().join("heat")),
     ]));
     let recs: Vec<serde_json::Value> =
         out.lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
@@ -501,6 +505,17 @@ fn accuracy_reports_error_beside_cost_for_each_setting() {
         let pfm = std::fs::read(d.path().join(format!("camera-{k}.pfm"))).unwrap();
         assert!(pfm.starts_with(b"Pf\n64 48\n"), "camera {k}");
     }
+    let chart = image::open(d.path().join("pareto.png")).expect("the chart is a PNG");
+    assert!(chart.width() > 600 && chart.height() > 300);
+    // One heat map per record and camera, at the picture's size.
+    let maps: Vec<_> = std::fs::read_dir(d.path().join("heat")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(maps.len(), 8 * 3, "{maps:?}");
+    let one = image::open(d.path().join("heat/L7-subdivide-cube-stop7-camera0.png")).unwrap().to_rgb8();
+    assert_eq!(one.dimensions(), (64, 48));
+    assert!(one.pixels().any(|p| p.0 != [0, 0, 0]), "the model is on the heat map");
+    // A chart that would overwrite the mesh is refused before any work.
+    let err = fails(&svocast(&["accuracy", &bunny(), "--chart", &bunny()]));
+    assert!(err.contains("--chart"), "{err}");
     let err = fails(&svocast(&["accuracy", "/nonexistent.obj"]));
     assert!(err.contains("/nonexistent.obj"), "{err}");
 }
