@@ -32,7 +32,7 @@
 //! subtraction is exact in [1, 2], instead of the fused plane·c − bias with its
 //! cancellation.
 
-use super::{clip_root, Counters, Hit, RayPacket, Traversal};
+use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::RootCube;
 use crate::octree::NodeStore;
 use glam::Vec3;
@@ -57,7 +57,6 @@ const UNIT_ROOT: RootCube = RootCube { min: Vec3::ONE, size: 1.0 };
 /// Traces one ray; the result follows [`super::scalar::trace_ray`]'s conventions
 /// except where the ray passes exactly between cells (see the module doc).
 // Per-axis loops index several arrays (p, coef, pos, tc) by the same axis.
-#[allow(clippy::needless_range_loop)]
 #[inline]
 pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     store: &S,
@@ -66,6 +65,36 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
+    trace::<false, S, C>(store, origin, dir, f32::INFINITY, stop_depth, counters)
+}
+
+/// Traces one secondary ray as far as world distance `t_max`: a node entered
+/// past it is a miss, and the walk ends once the ray's position passes it.
+#[inline]
+pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    t_max: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    trace::<true, S, C>(store, origin, dir, t_max, stop_depth, counters)
+}
+
+/// The walk; without `BOUNDED` the checks against `t_end` compile away.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn trace<const BOUNDED: bool, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    t_end: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    // A hit entered past the end of a bounded ray is no hit.
+    let bound = |h: Hit| if BOUNDED && h.t > t_end { Hit::MISS } else { h };
     if store.is_empty() {
         return Hit::MISS;
     }
@@ -78,7 +107,7 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     let world = |s: f32| (s0 + s) * cube.size;
     counters.visit(1);
     if stop_depth == 0 || store.node(0).is_leaf() {
-        return Hit { node: 0, t: world(0.0) };
+        return bound(Hit { node: 0, t: world(0.0) });
     }
     let entry = (o + dir * s0).to_array();
     let d = dir.to_array();
@@ -124,12 +153,12 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
             let tv_max = t_max.min(tc_max);
             if t_min <= tv_max {
                 if !store.children_resident(pd.first_child) {
-                    return Hit { node: parent, t: world(t_min) };
+                    return bound(Hit { node: parent, t: world(t_min) });
                 }
                 let child = pd.child(slot);
                 counters.visit(1);
                 if S_MAX - scale >= stop_depth || store.node(child).is_leaf() {
-                    return Hit { node: child, t: world(t_min) };
+                    return bound(Hit { node: child, t: world(t_min) });
                 }
                 // PUSH
                 stack[scale as usize] = (parent, t_max);
@@ -156,6 +185,9 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
             }
         }
         t_min = tc_max;
+        if BOUNDED && world(t_min) > t_end {
+            return Hit::MISS;
+        }
         idx ^= step;
         // Stepping down clears an index bit; a bit that got set wrapped into
         // the next parent.
@@ -196,6 +228,15 @@ impl Traversal for Esvo {
         counters: &mut C,
     ) -> [Hit; 8] {
         super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
+    }
+
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        super::each_secondary_lane(rays, counters, |o, d, t, c| trace_ray_to(store, o, d, t, stop_depth, c))
     }
 }
 

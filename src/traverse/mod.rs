@@ -9,6 +9,9 @@
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
 //! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,
 //! or the deepest resident node) and the distance at which the ray enters it.
+//! Secondary rays ([`SecondaryPacket`]: shadow and ambient-occlusion rays) have
+//! an origin per lane and end at a distance per lane; they differ from primary
+//! rays only in the segment set-up, and share every traversal's loop.
 
 pub mod esvo;
 pub mod packet;
@@ -48,6 +51,24 @@ pub struct RayPacket {
     pub origin: Vec3,
     pub dirs: [Vec3; 8],
     pub valid: u8,
+}
+
+/// Up to eight secondary rays (shadow rays, ambient-occlusion rays), each
+/// with its own origin and the distance at which it ends; lane `k` is used
+/// when bit `k` of `valid` is set. Directions are unit length; each `t_max` is
+/// 0 or more (+∞ for a ray that runs out of the root cube), never NaN.
+#[derive(Clone, Copy, Debug)]
+pub struct SecondaryPacket {
+    pub origins: [Vec3; 8],
+    pub dirs: [Vec3; 8],
+    pub t_max: [f32; 8],
+    pub valid: u8,
+}
+
+impl SecondaryPacket {
+    /// No rays: every lane invalid, to be filled in.
+    pub const EMPTY: SecondaryPacket =
+        SecondaryPacket { origins: [Vec3::ZERO; 8], dirs: [Vec3::Z; 8], t_max: [0.0; 8], valid: 0 };
 }
 
 /// Per-ray work counters, for the traversal-cost view and lane statistics.
@@ -102,6 +123,34 @@ pub trait Traversal: Sync {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8];
+
+    /// Casts secondary rays: like [`Traversal::trace`], but each lane from its
+    /// own origin, and only as far as its `t_max` (the segment through the
+    /// root cube is clipped there, so nothing past it is visited). A lane's
+    /// hit is the first node it enters at or before `t_max`; the traversals
+    /// visit nodes front to back and a lane leaves the packet at its first
+    /// hit, so this is also the any-hit query ([`Traversal::occluded`]) and
+    /// it stops there. Primary rays do not come through here: the primary
+    /// path's set-up is unchanged and pays nothing for it.
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8];
+
+    /// The any-hit query: bit `k` set where ray `k` hits something at or
+    /// before its `t_max` (a shadow ray that finds its light blocked).
+    #[inline]
+    fn occluded<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> u8 {
+        let hits = Self::trace_secondary(store, rays, stop_depth, counters);
+        hits.iter().enumerate().fold(0u8, |m, (k, h)| m | ((h.is_hit() as u8) << k))
+    }
 }
 
 /// The traversals `--algo` can name.
@@ -201,6 +250,23 @@ pub(crate) fn each_lane<C: Counters>(
     out
 }
 
+/// [`each_lane`] for secondary rays: each lane's origin and end.
+#[inline]
+pub(crate) fn each_secondary_lane<C: Counters>(
+    rays: &SecondaryPacket,
+    counters: &mut C,
+    mut trace: impl FnMut(Vec3, Vec3, f32, &mut LaneOf<'_, C>) -> Hit,
+) -> [Hit; 8] {
+    let mut out = [Hit::MISS; 8];
+    for (k, hit) in out.iter_mut().enumerate() {
+        if rays.valid & (1 << k) != 0 {
+            let mut lane = LaneOf { inner: &mut *counters, lane: 1 << k };
+            *hit = trace(rays.origins[k], rays.dirs[k], rays.t_max[k], &mut lane);
+        }
+    }
+    out
+}
+
 /// Credits a single ray's visits to its lane of the packet.
 pub(crate) struct LaneOf<'a, C: Counters> {
     inner: &'a mut C,
@@ -223,4 +289,17 @@ pub fn trace_one<T: Traversal, S: NodeStore + ?Sized>(
 ) -> Hit {
     let rays = RayPacket { origin, dirs: [dir; 8], valid: 1 };
     T::trace(store, &rays, stop_depth, &mut NoCounters)[0]
+}
+
+/// Casts one secondary ray, from `origin` along `dir` as far as `t_max`, with
+/// traversal `T` (tests and tools).
+pub fn trace_one_secondary<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    t_max: f32,
+    stop_depth: u32,
+) -> Hit {
+    let rays = SecondaryPacket { origins: [origin; 8], dirs: [dir; 8], t_max: [t_max; 8], valid: 1 };
+    T::trace_secondary(store, &rays, stop_depth, &mut NoCounters)[0]
 }

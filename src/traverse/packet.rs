@@ -26,7 +26,7 @@
 
 use super::scalar::{push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
-use super::{Counters, Hit, RayPacket, Traversal};
+use super::{Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::child_planes;
 use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
@@ -172,6 +172,54 @@ impl Segments {
         Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
     }
 
+    /// The set-up of secondary rays, each lane from its own origin and clipped
+    /// at its `t_max`: [`Segment::new_bounded`](super::scalar::Segment::new_bounded)
+    /// operation for operation, as [`Segments::new`] is `Segment::new`'s.
+    #[inline(always)]
+    pub fn new_secondary<S: NodeStore + ?Sized>(store: &S, rays: &SecondaryPacket) -> Segments {
+        let cube = store.root_cube();
+        let s = 2.0 / cube.size;
+        let o = rays.origins.map(|p| ((p - cube.min) * s - Vec3::ONE).to_array());
+        let (zero, one, inf) = (f32x8::ZERO, f32x8::ONE, f32x8::splat(f32::INFINITY));
+        let mut ov = [zero; 3];
+        let mut dv = [zero; 3];
+        let (mut t0, mut t1) = (zero, inf);
+        let mut miss = 0u8;
+        for k in 0..3 {
+            ov[k] = f32x8::new(o.map(|p| p[k]));
+            dv[k] = f32x8::new(rays.dirs.map(|d| d[k])) * f32x8::splat(s);
+            let parallel = dv[k].simd_eq(zero);
+            let outside = ov[k].simd_lt(f32x8::splat(-1.0)) | ov[k].simd_gt(one);
+            miss |= bits(parallel & outside);
+            let inv = one / dv[k];
+            let ta = (f32x8::splat(-1.0) - ov[k]) * inv;
+            let tb = (one - ov[k]) * inv;
+            t0 = parallel.select(t0, t0.max(ta.min(tb)));
+            t1 = parallel.select(t1, t1.min(ta.max(tb)));
+        }
+        let hit = t0.simd_le(t1) & t1.simd_lt(inf);
+        // The clip at t_max, then as in Segment::new: no −0 ends.
+        let t1 = t1.min(f32x8::new(rays.t_max));
+        let hit = hit & t0.simd_le(t1);
+        let (t0, t1) = (t0 + zero, t1 + zero);
+        let hit_root = bits(hit) & rays.valid & !miss;
+        let hit = mask_of(hit_root);
+        let mut a = [zero; 3];
+        let mut d = [zero; 3];
+        let mut inv = [zero; 3];
+        for k in 0..3 {
+            let (ak, bk) = (ov[k] + dv[k] * t0, ov[k] + dv[k] * t1);
+            let dk = bk - ak;
+            let dk = dk.abs().simd_lt(f32x8::splat(TINY)).select(zero, dk);
+            a[k] = hit.select(ak, zero);
+            d[k] = hit.select(dk, zero);
+            inv[k] = hit.select(one / dk, zero);
+        }
+        let t0 = hit.select(t0, zero);
+        let len = hit.select(t1 - t0, zero);
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
+    }
+
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
     /// t_in, as [`Segment::world_t`](super::scalar::Segment::world_t) computes it.
     #[inline(always)]
@@ -298,6 +346,19 @@ impl Traversal for Packet {
         }
         trace_literal(store, &Segments::new(store, rays), stop_depth, counters)
     }
+
+    #[inline(never)]
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        if store.is_empty() {
+            return [Hit::MISS; 8];
+        }
+        trace_literal(store, &Segments::new_secondary(store, rays), stop_depth, counters)
+    }
 }
 
 /// PUSH-CHILD-NODES for the group `q`, which shares the entry and exit children
@@ -408,6 +469,63 @@ mod tests {
                 assert_same::<PacketFast>(&t, &rays, levels);
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        /// Secondary rays, each lane its own origin and end, bit for bit the
+        /// scalar's in both packet traversals, on the shared-order path too
+        /// (one direction, as shadow rays towards a directional light).
+        #[test]
+        fn secondary_packets_match_scalar(seed in any::<u64>(), levels in 1u32..8) {
+            let mut rng = Rng(seed);
+            let root = random_root(&mut rng);
+            let t = mangled_tree(&mut rng, root, levels);
+            for _ in 0..64 {
+                let rays = hard_secondary(&mut rng, &root, levels);
+                let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                assert_same_secondary::<Packet>(&t, &rays, stop);
+                assert_same_secondary::<PacketFast>(&t, &rays, stop);
+                let shared = shared_direction(rays, &mut rng);
+                assert_same_secondary::<Packet>(&t, &shared, stop);
+                assert_same_secondary::<PacketFast>(&t, &shared, stop);
+            }
+        }
+    }
+
+    /// Secondary segments are the scalar bounded segments bit for bit, and a
+    /// ray's segment ends at its t_max.
+    #[test]
+    fn vector_secondary_segments_equal_the_scalar_segments() {
+        let mut rng = Rng(31);
+        let mut clipped = 0;
+        for _ in 0..5000 {
+            let root = random_root(&mut rng);
+            let levels = 1 + rng.below(6) as u32;
+            let rays = hard_secondary(&mut rng, &root, levels);
+            let t = tree_from_coords(root, 2, &[[1, 2, 3]]);
+            let v = Segments::new_secondary(&t, &rays);
+            for k in 0..8 {
+                let want = (rays.valid >> k & 1 != 0)
+                    .then(|| Segment::new_bounded(&root, rays.origins[k], rays.dirs[k], rays.t_max[k]))
+                    .flatten();
+                assert_eq!(v.hit_root >> k & 1 != 0, want.is_some(), "lane {k} of {rays:?}");
+                let Some(w) = want else { continue };
+                let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
+                for axis in 0..3 {
+                    assert!(same(lanes(v.a[axis])[k], w.a[axis]), "a, lane {k} of {rays:?}");
+                    assert!(same(lanes(v.d[axis])[k], w.d[axis]), "d, lane {k} of {rays:?}");
+                    assert!(same(lanes(v.inv[axis])[k], w.inv[axis]), "inv, lane {k} of {rays:?}");
+                }
+                assert!(same(v.t0[k], w.t0) && same(v.len[k], w.len), "t0/len, lane {k} of {rays:?}");
+                let end = w.t0 + w.len;
+                assert!(end <= rays.t_max[k] * (1.0 + 1e-6), "lane {k} ends at {end} past {}", rays.t_max[k]);
+                if rays.t_max[k].is_finite() && rays.t_max[k] > w.t0 {
+                    clipped += 1;
+                }
+            }
+        }
+        assert!(clipped > 1000, "only {clipped} lanes were clipped");
     }
 
     /// The vector segment set-up is the scalar one lane for lane, bit for bit,

@@ -26,7 +26,7 @@
 use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
 use super::scalar::{push_back_to_front, sort_bits};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
-use super::{Counters, Hit, RayPacket, Traversal};
+use super::{Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
 
 /// The packet traversal with one shared child order.
@@ -51,6 +51,32 @@ impl Traversal for PacketFast {
             return out;
         }
         let seg = Segments::new(store, rays);
+        if seg.hit_root == 0 {
+            return out;
+        }
+        match shared_order(&seg) {
+            Some(flip) => trace_shared(store, &seg, flip, stop_depth, counters, &mut out),
+            None => return trace_literal(store, &seg, stop_depth, counters),
+        }
+        out
+    }
+
+    /// The same loops: the shared child order depends on the rays'
+    /// directions alone, not on where each starts, so it holds for secondary
+    /// rays with their own origins whenever they move one way along each axis
+    /// (shadow rays toward a directional light share one direction).
+    #[inline(never)]
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let mut out = [Hit::MISS; 8];
+        if store.is_empty() {
+            return out;
+        }
+        let seg = Segments::new_secondary(store, rays);
         if seg.hit_root == 0 {
             return out;
         }

@@ -32,7 +32,7 @@
 //! A point on a splitting plane belongs to the child above it (the sign of +0 is
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
-use super::{clip_root, Counters, Hit, RayPacket, Traversal};
+use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
@@ -74,10 +74,33 @@ impl Segment {
     /// point would round to the coordinates' ulp).
     #[inline(always)]
     pub fn new(cube: &RootCube, origin: Vec3, dir: Vec3) -> Option<Segment> {
+        Self::clipped::<false>(cube, origin, dir, f32::INFINITY)
+    }
+
+    /// A secondary ray's segment: [`Segment::new`]'s, ending at world
+    /// distance `t_max` if that comes before the root's far side (`None` when
+    /// it comes before the root's near side).
+    #[inline(always)]
+    pub fn new_bounded(cube: &RootCube, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Segment> {
+        Self::clipped::<true>(cube, origin, dir, t_max)
+    }
+
+    /// The two set-ups in one: without `BOUNDED` the clip to `t_max` compiles
+    /// away, so primary rays keep their arithmetic and their cost. The ray
+    /// parameter is the world distance in both spaces (voxel space scales the
+    /// direction with the positions), so `t_max` clips it as it is.
+    #[inline(always)]
+    fn clipped<const BOUNDED: bool>(cube: &RootCube, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Segment> {
         let s = 2.0 / cube.size;
         let o = (origin - cube.min) * s - Vec3::ONE;
         let dv = dir * s;
-        let (t0, t1) = clip_root(&VOXEL_ROOT, o, dv)?;
+        let (t0, mut t1) = clip_root(&VOXEL_ROOT, o, dv)?;
+        if BOUNDED {
+            t1 = t1.min(t_max);
+            if t1 < t0 {
+                return None;
+            }
+        }
         // Adding +0 turns a −0 into +0 and changes nothing else. Which zero a
         // min or max returns on a ±0 tie differs between targets (and between
         // scalar and vector instructions), so this keeps the packet traversals'
@@ -196,6 +219,37 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
+    trace_segment(store, &seg, stop_depth, counters)
+}
+
+/// Traces one secondary ray, from `origin` along `dir` as far as `t_max`
+/// (see [`Traversal::trace_secondary`]).
+#[inline]
+pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    t_max: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    if store.is_empty() {
+        return Hit::MISS;
+    }
+    let Some(seg) = Segment::new_bounded(&store.root_cube(), origin, dir, t_max) else {
+        return Hit::MISS;
+    };
+    trace_segment(store, &seg, stop_depth, counters)
+}
+
+/// The traversal loop along a segment (primary or secondary).
+#[inline(always)]
+fn trace_segment<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    seg: &Segment,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
     let mut stack = [Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
     stack[0] = Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 1.0 };
     // The centre planes of the node visited last at each depth.
@@ -270,6 +324,15 @@ impl Traversal for Scalar {
         counters: &mut C,
     ) -> [Hit; 8] {
         super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
+    }
+
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        super::each_secondary_lane(rays, counters, |o, d, t, c| trace_ray_to(store, o, d, t, stop_depth, c))
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::reference::Reference;
 use super::scalar::Scalar;
-use super::{trace_one, Hit, LaneCounters, RayPacket, Traversal};
+use super::{trace_one, Hit, LaneCounters, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::RootCube;
 use crate::octree::{build_from_voxels, Attributes, Descriptor, NodeStore, Octree};
 use crate::util::morton::path_key;
@@ -282,6 +282,61 @@ pub fn assert_same<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: &RayPacket
     }
     // Each lane pops exactly the scalar's nodes.
     assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
+}
+
+/// [`assert_same`] for secondary rays: per-lane origins and ends.
+pub fn assert_same_secondary<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: &SecondaryPacket, stop: u32) {
+    let mut cs = LaneCounters::default();
+    let mut cp = LaneCounters::default();
+    let want = Scalar::trace_secondary(t, rays, stop, &mut cs);
+    let got = T::trace_secondary(t, rays, stop, &mut cp);
+    for k in 0..8 {
+        assert!(
+            want[k].node == got[k].node && want[k].t.to_bits() == got[k].t.to_bits(),
+            "{}: lane {k} of {rays:?} at stop {stop}: scalar {:?}, {} {:?}",
+            T::NAME,
+            want[k],
+            T::NAME,
+            got[k]
+        );
+    }
+    assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
+    let occluded = T::occluded(t, rays, stop, &mut crate::traverse::NoCounters);
+    let want_mask = (0..8).fold(0u8, |m, k| m | ((want[k].is_hit() as u8) << k));
+    assert_eq!(occluded, want_mask, "{}: any-hit mask of {rays:?}", T::NAME);
+}
+
+/// Secondary rays from the hard cases: each lane the origin of a hard packet
+/// of its own (outside, inside voxels, on lattice points and splitting planes,
+/// on the root's surface), its direction one of that packet's, and its end
+/// +∞, 0, a random distance or exactly the distance to a lattice point.
+pub fn hard_secondary(rng: &mut Rng, root: &RootCube, levels: u32) -> SecondaryPacket {
+    let mut rays = SecondaryPacket::EMPTY;
+    let n = (1u32 << levels) as f32;
+    for k in 0..8 {
+        let p = hard_packet(rng, root, levels);
+        rays.origins[k] = p.origin;
+        rays.dirs[k] = p.dirs[rng.below(8) as usize];
+        rays.t_max[k] = match rng.below(5) {
+            0 | 1 => f32::INFINITY,
+            2 => 0.0,
+            3 => rng.f32() * root.size * 2.0,
+            _ => {
+                let c = [0; 3].map(|_| rng.below(n as u64 + 1) as f32);
+                (grid_point(root, levels, c) - p.origin).length()
+            }
+        };
+    }
+    rays.valid = if rng.below(4) == 0 { rng.below(256) as u8 } else { 0xFF };
+    rays
+}
+
+/// Shadow rays towards a directional light: one direction for every lane
+/// (so the packet shares one child order), origins as [`hard_secondary`]'s.
+pub fn shared_direction(mut rays: SecondaryPacket, rng: &mut Rng) -> SecondaryPacket {
+    let d = rays.dirs[rng.below(8) as usize];
+    rays.dirs = [d; 8];
+    rays
 }
 
 /// An octree some of whose child groups are not resident, as a partly loaded
