@@ -23,6 +23,9 @@
 //!   files (4.2);
 //! * [`accuracy`]: the octree's picture against the exact picture of its mesh
 //!   (ray/triangle hits through a BVH), for what accuracy costs in time;
+//! * [`scene`]: scene files (model, camera, lights, ambient occlusion) and the
+//!   passes that render only the effects a scene calls for, by secondary rays
+//!   through the traversals;
 //! * [`bench`](mod@bench): the thesis's Table 5.1 (5.3), with a chart under the `chart` feature;
 //! * `viewer` (feature `viewer`): the interactive window, `svocast view` (5.2).
 //!
@@ -47,6 +50,7 @@ pub mod geom;
 pub mod mesh;
 pub mod octree;
 pub mod render;
+pub mod scene;
 pub mod store;
 pub mod traverse;
 pub mod util;

@@ -1,7 +1,7 @@
 //! The library's modules depend on each other one way, in the order data flows
 //! through them (README, "Design"):
 //!
-//! mesh → generate → voxelize → octree → store → bake → traverse → render → bench → viewer → cli
+//! mesh → generate → voxelize → octree → store → bake → traverse → render → accuracy → scene → bench → viewer → cli
 //!
 //! with `util` and `geom` below them all. A module may use `util`, `geom`, itself
 //! and the modules to its left, never one to its right; the binary (`main.rs`,
@@ -17,8 +17,8 @@ use std::path::{Path, PathBuf};
 
 const BASE: &[&str] = &["util", "geom"];
 const FLOW: &[&str] = &[
-    "mesh", "generate", "voxelize", "octree", "store", "bake", "traverse", "render", "accuracy", "bench",
-    "viewer", "cli",
+    "mesh", "generate", "voxelize", "octree", "store", "bake", "traverse", "render", "accuracy", "scene",
+    "bench", "viewer", "cli",
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
