@@ -12,7 +12,7 @@ mod view;
 
 use anyhow::{bail, Result};
 use args::{check_input, check_output_not_input, parse_levels, parse_page_size};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -127,12 +127,13 @@ pub fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     remove_temporaries_on_signals();
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match cli.command {
         Command::Voxelize(a) => voxelize_cmd(a),
         Command::Info(a) => info_cmd(a),
         Command::Render(a) if a.stream => stream::run(a),
-        Command::Render(a) => render::run(a),
+        Command::Render(a) => render::run(a, &given(&matches, "render")),
         #[cfg(feature = "viewer")]
         Command::View(a) => view::run(a),
         Command::Generate(a) => generate::run(a),
@@ -146,6 +147,16 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The flags of subcommand `name` given on the command line (not defaults):
+/// a scene file fills in the others.
+fn given(matches: &clap::ArgMatches, name: &str) -> Vec<String> {
+    let Some(m) = matches.subcommand_matches(name) else { return Vec::new() };
+    m.ids()
+        .filter(|id| m.value_source(id.as_str()) == Some(clap::parser::ValueSource::CommandLine))
+        .map(|id| id.to_string())
+        .collect()
 }
 
 /// On SIGINT, SIGTERM or SIGHUP (Ctrl-C, `kill`, a closed terminal) the

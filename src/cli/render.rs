@@ -10,11 +10,18 @@ use clap::ValueEnum;
 use glam::Vec3;
 use std::path::PathBuf;
 use std::time::Instant;
+use svocast::accuracy::Reference;
 use svocast::octree::{NodeStore, Octree};
 use svocast::render::{output, shade, time_frames, Frame, ImageFormat, Shading, Targets, View};
+use svocast::scene::compare::{compare_light, LightComparison};
+use svocast::scene::effects::{
+    shade_scene, trace_scene, EffectBuffers, FrameSpec, Lighting, Pass, SceneView,
+};
+use svocast::scene::{Light, Scene};
 use svocast::store::Loader;
 use svocast::traverse::Algo;
 use svocast::util::{plural, stats};
+use svocast::voxelize::Method;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub(crate) enum ViewArg {
@@ -34,6 +41,12 @@ pub(crate) enum ViewArg {
     Index,
     /// Node visits per pixel as a heat map: where traversal works hardest.
     Cost,
+    /// With --scene: the first light's visibility, white where it reaches
+    /// the surface, black where it is shadowed, dark grey where the surface
+    /// faces away from it.
+    Light,
+    /// With --scene: the ambient-occlusion term, white (open) to black.
+    Ao,
 }
 
 impl From<ViewArg> for View {
@@ -45,6 +58,19 @@ impl From<ViewArg> for View {
             ViewArg::DepthFar => View::DepthFar,
             ViewArg::Index => View::NodeIndex,
             ViewArg::Cost => View::Cost,
+            // Refused without a scene (check), which renders them itself.
+            ViewArg::Light | ViewArg::Ao => View::Shaded,
+        }
+    }
+}
+
+impl ViewArg {
+    /// What a scene's picture shows for this view.
+    fn scene_view(self) -> SceneView {
+        match self {
+            ViewArg::Light => SceneView::Light,
+            ViewArg::Ao => SceneView::Ao,
+            v => SceneView::Render(v.into()),
         }
     }
 }
@@ -52,8 +78,18 @@ impl From<ViewArg> for View {
 #[derive(clap::Args, Debug)]
 pub(crate) struct RenderArgs {
     /// An .svo file or a mesh (.obj, .ply, .ply.gz; voxelized in memory).
-    /// Without it, the bundled Stanford bunny.
+    /// Without it, the scene's model or the bundled Stanford bunny.
     pub(crate) input: Option<PathBuf>,
+    /// A scene file (TOML): the model, camera, picture size, lights with
+    /// hard shadows, ambient occlusion (see the README). Flags given on the
+    /// command line override it.
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "stream")]
+    pub(crate) scene: Option<PathBuf>,
+    /// With --scene: cast the first light's shadows on this mesh too (exact
+    /// ray/triangle reference) and report the share of lit pixels that
+    /// disagree with the octree's.
+    #[arg(long, value_name = "MESH", requires = "scene")]
+    pub(crate) compare_mesh: Option<PathBuf>,
     /// Output picture, PNG or JPEG as the extension says (.png, .jpg, .jpeg;
     /// written to a temporary name, then renamed).
     #[arg(short, long, default_value = "render.png")]
@@ -151,11 +187,85 @@ pub(crate) fn check(a: &RenderArgs) -> Result<()> {
         }
     }
     ImageFormat::from_path(&a.output)?;
+    if a.scene.is_none() && matches!(a.view, ViewArg::Light | ViewArg::Ao) {
+        bail!(
+            "--view {} shows a scene's effect; give --scene FILE.toml",
+            if a.view == ViewArg::Light { "light" } else { "ao" }
+        );
+    }
     a.camera.check()
 }
 
+/// Fills the flags not given on the command line (`given` holds the ones
+/// that were) from the scene.
+fn apply_scene(a: &mut RenderArgs, s: &Scene, given: &[String]) {
+    let not = |id: &str| !given.iter().any(|g| g == id);
+    if not("input") && s.model.is_some() {
+        a.input = s.model.clone();
+    }
+    // A mesh's settings only for a mesh (an .svo given on the command line
+    // has its own).
+    if !a.input.as_ref().is_some_and(|p| is_svo(p)) {
+        if not("levels") && s.levels.is_some() {
+            a.levels = s.levels;
+        }
+        if not("method") {
+            if let Some(m) = s.method {
+                a.method = Some(match m {
+                    Method::Conservative => MethodArg::Conservative,
+                    Method::Subdivide => MethodArg::Subdivide,
+                });
+            }
+        }
+    }
+    if not("stop_depth") && s.stop_depth.is_some() {
+        a.stop_depth = s.stop_depth;
+    }
+    if not("algo") && s.algo.is_some() {
+        a.algo = s.algo;
+    }
+    if let (true, Some(w)) = (not("width"), s.width) {
+        a.width = w;
+    }
+    if let (true, Some(h)) = (not("height"), s.height) {
+        a.height = h;
+    }
+    let c = &s.camera;
+    if not("eye") && c.eye.is_some() {
+        a.camera.eye = c.eye;
+    }
+    if not("target") && c.target.is_some() {
+        a.camera.target = c.target;
+    }
+    if let (true, Some(up)) = (not("up"), c.up) {
+        a.camera.up = up;
+    }
+    if let (true, Some(fov)) = (not("fov"), c.fov) {
+        a.camera.fov = fov;
+    }
+}
+
 /// `svocast render` without `--stream`: the whole octree in memory.
-pub(crate) fn run(a: RenderArgs) -> Result<()> {
+pub(crate) fn run(mut a: RenderArgs, given: &[String]) -> Result<()> {
+    let scene = a.scene.as_deref().map(Scene::load).transpose()?;
+    if let Some(s) = &scene {
+        apply_scene(&mut a, s, given);
+        if matches!(a.view, ViewArg::Light) && s.lights.is_empty() {
+            bail!(
+                "--view light shows the first light's visibility, but {} has no [[light]]",
+                s.path.display()
+            );
+        }
+        if matches!(a.view, ViewArg::Ao) && s.ambient_occlusion.is_none() {
+            bail!("--view ao shows ambient occlusion, but {} has no [ambient_occlusion]", s.path.display());
+        }
+        if a.compare_mesh.is_some() && s.lights.is_empty() {
+            bail!(
+                "--compare-mesh compares the first light's shadows, but {} has no [[light]]",
+                s.path.display()
+            );
+        }
+    }
     check(&a)?;
     let (levels, method) = mesh_settings(a.input.as_ref(), a.levels, a.method)?;
     let (threads, pool) = thread_pool(a.threads)?;
@@ -174,12 +284,14 @@ pub(crate) fn run(a: RenderArgs) -> Result<()> {
         }
     };
     let load_s = t_load.elapsed().as_secs_f64();
+    let scene = scene.as_ref();
     match &source {
-        Source::Flat(t) => render(&a, t, &name, threads, &pool, "flat", load_s),
-        Source::Paged(s) => render(&a, &*s.snapshot(), &name, threads, &pool, "paged", load_s),
+        Source::Flat(t) => render(&a, t, &name, threads, &pool, "flat", load_s, scene),
+        Source::Paged(s) => render(&a, &*s.snapshot(), &name, threads, &pool, "paged", load_s, scene),
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render<S: NodeStore>(
     a: &RenderArgs,
     store: &S,
@@ -188,6 +300,7 @@ fn render<S: NodeStore>(
     pool: &rayon::ThreadPool,
     store_kind: &str,
     load_s: f64,
+    scene: Option<&Scene>,
 ) -> Result<()> {
     let camera = a.camera.camera(store, a.width, a.height)?;
     let levels = store.levels();
@@ -199,12 +312,46 @@ fn render<S: NodeStore>(
         Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: a.stats || view.needs_cost() };
 
     let mut frame = Frame::default();
-    let ms = pool.install(|| time_frames(algo, store, &camera, stop, targets, &mut frame, a.frames));
-    let t_shade = Instant::now();
     let mut pixels = Vec::new();
-    let shading = Shading { view, ..Shading::default() };
-    pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
-    let shade_ms = t_shade.elapsed().as_secs_f64() * 1e3;
+    let mut shading = Shading { view, ..Shading::default() };
+    let lighting = scene.map(Lighting::of);
+    let mut buffers = EffectBuffers::default();
+    let (ms, mut passes, shade_ms) = match &lighting {
+        None => {
+            let ms = pool.install(|| time_frames(algo, store, &camera, stop, targets, &mut frame, a.frames));
+            let t_shade = Instant::now();
+            pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
+            let shade_ms = t_shade.elapsed().as_secs_f64() * 1e3;
+            let rays = a.width as u64 * a.height as u64;
+            let primary = Pass { name: "primary".into(), ms: stats::median(&ms), rays };
+            (ms, vec![primary], shade_ms)
+        }
+        Some(lighting) => {
+            if let Some(bg) = scene.and_then(|s| s.background) {
+                shading.background = bg;
+            }
+            let spec = FrameSpec { algo, camera: &camera, stop_depth: stop, lighting, targets };
+            // Each frame runs every pass; a pass's figure is its median.
+            let mut runs: Vec<Vec<Pass>> = Vec::new();
+            let mut ms = Vec::new();
+            for _ in 0..a.frames {
+                let t = Instant::now();
+                runs.push(pool.install(|| trace_scene(store, &spec, &mut frame, &mut buffers)));
+                ms.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            let passes: Vec<Pass> = (0..runs[0].len())
+                .map(|i| {
+                    let times: Vec<f64> = runs.iter().map(|r| r[i].ms).collect();
+                    Pass { ms: stats::median(&times), ..runs[0][i].clone() }
+                })
+                .collect();
+            let sv = a.view.scene_view();
+            let shade_pass =
+                pool.install(|| shade_scene(store, &spec, &frame, &buffers, sv, &shading, &mut pixels));
+            (ms, passes, shade_pass.ms)
+        }
+    };
+    passes.push(Pass { name: "shade".into(), ms: shade_ms, rays: 0 });
 
     write_outputs(a, &frame, &pixels)?;
     let (best, median) = (stats::best(&ms), stats::median(&ms));
@@ -235,6 +382,29 @@ fn render<S: NodeStore>(
             traversal_stats(&frame, a.width, a.height).iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
         eprintln!("traversal stats: {}", line.join(", "));
     }
+    if passes.len() > 2 {
+        let line: Vec<String> = passes
+            .iter()
+            .map(|p| {
+                if p.rays > 0 {
+                    format!(
+                        "{} {:.2} ms ({} rays, {:.2} Mrays/s)",
+                        p.name,
+                        p.ms,
+                        p.rays,
+                        p.rays as f64 / p.ms / 1e3
+                    )
+                } else {
+                    format!("{} {:.2} ms", p.name, p.ms)
+                }
+            })
+            .collect();
+        eprintln!("passes: {}", line.join(", "));
+    }
+    let comparison = match (&a.compare_mesh, scene) {
+        (Some(mesh), Some(s)) => Some(compare(mesh, s, store, &camera, stop, algo, &frame, &buffers, pool)?),
+        _ => None,
+    };
     if a.json {
         let mut j = serde_json::json!({
             "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
@@ -249,9 +419,74 @@ fn render<S: NodeStore>(
                 j[k] = serde_json::json!(v);
             }
         }
+        j["passes"] =
+            passes.iter().map(|p| serde_json::json!({"name": p.name, "ms": p.ms, "rays": p.rays})).collect();
+        if let Some(s) = scene {
+            j["scene"] = serde_json::json!(s.path);
+        }
+        if let Some(c) = comparison {
+            j["shadow_comparison"] = serde_json::json!({
+                "both_hit": c.both_hit, "lit_mesh": c.lit_mesh, "lit_octree": c.lit_octree,
+                "disagree": c.disagree, "disagree_share": c.disagree_share(),
+            });
+        }
         println!("{j}");
     }
     Ok(())
+}
+
+/// The first light's shadows against the mesh's (`--compare-mesh`): the
+/// octree's light states (from its shadow pass, cast now if the light does
+/// not cast shadows in the picture) and the exact reference's.
+#[allow(clippy::too_many_arguments)]
+fn compare<S: NodeStore>(
+    mesh_path: &std::path::Path,
+    s: &Scene,
+    store: &S,
+    camera: &svocast::render::Camera,
+    stop: u32,
+    algo: Algo,
+    frame: &Frame,
+    buffers: &EffectBuffers,
+    pool: &rayon::ThreadPool,
+) -> Result<LightComparison> {
+    check_input(mesh_path, "a mesh (.obj, .ply, .ply.gz)")?;
+    let mesh = svocast::mesh::Mesh::load(mesh_path)?;
+    let light = s.lights[0];
+    let t = Instant::now();
+    let (c, _) = pool.install(|| -> Result<_> {
+        let reference = Reference::new(&mesh);
+        // The octree's states need the hit positions the depth target holds.
+        let lighting = Lighting { lights: vec![Light { shadows: true, ..light }], ..Lighting::default() };
+        let owned;
+        let (frame, states) = match buffers.shadow_of(0) {
+            Some(b) if !frame.depth.is_empty() => (frame, b.to_vec()),
+            _ => {
+                let mut f = Frame::default();
+                let mut b = EffectBuffers::default();
+                let targets = Targets { depth: true, cost: false };
+                let spec = FrameSpec { algo, camera, stop_depth: stop, lighting: &lighting, targets };
+                trace_scene(store, &spec, &mut f, &mut b);
+                owned = f;
+                (&owned, b.shadow_of(0).map(<[u8]>::to_vec).unwrap_or_default())
+            }
+        };
+        // The mesh's shadow rays leave its exact surface: a millionth of the
+        // root cube clears f32 rounding of the hit point.
+        let eps = store.root_cube().size * 1e-6;
+        Ok(compare_light(&reference, camera, frame, &states, &light, eps))
+    })?;
+    eprintln!(
+        "shadows against {} (exact mesh reference, {:.1} s): {} pixels hit in both, lit {} (mesh) and {} (octree), {} disagree: {:.2} % of lit pixels",
+        mesh_path.display(),
+        t.elapsed().as_secs_f64(),
+        c.both_hit,
+        c.lit_mesh,
+        c.lit_octree,
+        c.disagree,
+        100.0 * c.disagree_share()
+    );
+    Ok(c)
 }
 
 /// Lane and cost figures of a frame traced with the cost target.
