@@ -504,3 +504,63 @@ fn accuracy_reports_error_beside_cost_for_each_setting() {
     let err = fails(&svocast(&["accuracy", "/nonexistent.obj"]));
     assert!(err.contains("/nonexistent.obj"), "{err}");
 }
+
+/// A scene with `body` beside a copy-free reference to the bundled bunny.
+fn scene_file(d: &Path, body: &str) -> PathBuf {
+    let p = d.join("s.toml");
+    std::fs::write(&p, format!("model = {:?}\nlevels = 6\n{body}", bunny())).unwrap();
+    p
+}
+
+#[test]
+fn render_scene_runs_the_passes_it_calls_for_and_flags_override_it() {
+    let d = tmp();
+    let png = d.path().join("r.png");
+    let body =
+        "[image]\nwidth = 96\nheight = 64\n[[light]]\ntype = \"directional\"\ndirection = [0.4, 1, 0.3]\n\
+                [[light]]\ntype = \"point\"\nposition = [0, 20, 5]\nshadows = false\n\
+                [ambient_occlusion]\nsamples = 2\nradius = 0.5\n";
+    let scene = scene_file(d.path(), body);
+    let j =
+        json_last(&ok(&svocast(&["render", "--scene", s(&scene), "-o", s(&png), "--width", "80", "--json"])));
+    assert_eq!(
+        (j["width"].as_u64(), j["height"].as_u64()),
+        (Some(80), Some(64)),
+        "--width overrides, height from the scene"
+    );
+    let names: Vec<&str> =
+        j["passes"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["primary", "shadow:0", "ao", "shade"]);
+    let rays = |i: usize| j["passes"][i]["rays"].as_u64().unwrap();
+    assert_eq!(rays(0), 80 * 64);
+    let hits = j["hit_pixels"].as_u64().unwrap();
+    assert!(rays(1) > 0 && rays(1) <= hits);
+    assert_eq!(rays(2), 2 * hits);
+    for view in ["light", "ao"] {
+        ok(&svocast(&["render", "--scene", s(&scene), "-o", s(&png), "--view", view]));
+    }
+    // Without effects: the primary pass and the shading alone.
+    let plain = scene_file(d.path(), "[image]\nwidth = 32\nheight = 24\n");
+    let j = json_last(&ok(&svocast(&["render", "--scene", s(&plain), "-o", s(&png), "--json"])));
+    let names: Vec<&str> =
+        j["passes"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["primary", "shade"]);
+    assert_eq!(j["depth_target"], false);
+}
+
+#[test]
+fn bad_scenes_are_errors_naming_the_file_line_and_key() {
+    let d = tmp();
+    let png = d.path().join("r.png");
+    let scene = scene_file(d.path(), "[camera]\nfov = 40\nzoom = 2\n");
+    let err = fails(&svocast(&["render", "--scene", s(&scene), "-o", s(&png)]));
+    assert!(err.contains(&format!("{}:5: camera.zoom: unknown field `zoom`", s(&scene))), "{err}");
+    assert!(!png.exists());
+    let err = fails(&svocast(&["render", "--scene", s(&d.path().join("none.toml")), "-o", s(&png)]));
+    assert!(err.contains("none.toml: cannot read the scene file"), "{err}");
+    let scene = scene_file(d.path(), "");
+    let err = fails(&svocast(&["render", "--scene", s(&scene), "-o", s(&png), "--view", "light"]));
+    assert!(err.contains("has no [[light]]"), "{err}");
+    let err = fails(&svocast(&["render", "-o", s(&png), "--view", "ao"]));
+    assert!(err.contains("give --scene"), "{err}");
+}

@@ -455,6 +455,7 @@ fn packet_shadow_and_ao_buffers_equal_the_scalar_ones_on_three_models() {
             ],
             ambient_occlusion: Some(AmbientOcclusion { samples: 4, radius: 0.1 * r.size }),
             ambient: None,
+            ao_algo: None,
         };
         for camera in [
             Camera::framing(&r, 160, 120),

@@ -291,6 +291,11 @@ pub(crate) fn run(mut a: RenderArgs, given: &[String]) -> Result<()> {
     }
 }
 
+/// The traversal of ambient-occlusion rays when no `--algo` (or scene
+/// `algo`) names one: `esvo` led the AO pass on the dragon at both 4 and 16
+/// samples per pixel (README, "Scenes").
+const AO_ALGO: Algo = Algo::Esvo;
+
 #[allow(clippy::too_many_arguments)]
 fn render<S: NodeStore>(
     a: &RenderArgs,
@@ -314,7 +319,23 @@ fn render<S: NodeStore>(
     let mut frame = Frame::default();
     let mut pixels = Vec::new();
     let mut shading = Shading { view, ..Shading::default() };
-    let lighting = scene.map(Lighting::of);
+    // A view of one effect runs that effect's pass alone.
+    let lighting = scene.map(Lighting::of).map(|mut l| {
+        match a.view {
+            ViewArg::Light => {
+                l.lights.truncate(1);
+                l.ambient_occlusion = None;
+            }
+            ViewArg::Ao => l.lights.clear(),
+            _ => {}
+        }
+        // Unless a traversal was named, ambient occlusion's incoherent rays
+        // take the one measured fastest for them (README, "Scenes").
+        if a.algo.is_none() {
+            l.ao_algo = Some(AO_ALGO);
+        }
+        l
+    });
     let mut buffers = EffectBuffers::default();
     let (ms, mut passes, shade_ms) = match &lighting {
         None => {
@@ -412,7 +433,7 @@ fn render<S: NodeStore>(
             "best_ms": best, "median_ms": median, "frame_ms": ms,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
-            "store": store_kind, "depth_target": targets.depth, "load_s": load_s,
+            "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {
@@ -423,6 +444,9 @@ fn render<S: NodeStore>(
             passes.iter().map(|p| serde_json::json!({"name": p.name, "ms": p.ms, "rays": p.rays})).collect();
         if let Some(s) = scene {
             j["scene"] = serde_json::json!(s.path);
+        }
+        if let Some(ao) = lighting.as_ref().filter(|l| l.ambient_occlusion.is_some()) {
+            j["ao_algo"] = serde_json::json!(ao.ao_algo.unwrap_or(algo).name());
         }
         if let Some(c) = comparison {
             j["shadow_comparison"] = serde_json::json!({

@@ -45,6 +45,10 @@ pub struct Lighting {
     pub ambient_occlusion: Option<AmbientOcclusion>,
     /// The ambient term [0, 1]; `None` is the head-light shading's.
     pub ambient: Option<f32>,
+    /// The traversal of the ambient-occlusion rays, if not the frame's:
+    /// they are incoherent (a packet's rays point every way), so the packet
+    /// traversals' shared work buys little for them.
+    pub ao_algo: Option<Algo>,
 }
 
 impl Lighting {
@@ -53,6 +57,7 @@ impl Lighting {
             lights: scene.lights.clone(),
             ambient_occlusion: scene.ambient_occlusion,
             ambient: scene.ambient,
+            ao_algo: None,
         }
     }
 
@@ -175,7 +180,8 @@ pub fn trace_scene<S: NodeStore + ?Sized>(
     match l.ambient_occlusion {
         Some(ao) => {
             let t = Instant::now();
-            let rays = spec.algo.dispatch(AoPass { store, spec, frame, ao, out: &mut buffers.ao });
+            let algo = l.ao_algo.unwrap_or(spec.algo);
+            let rays = algo.dispatch(AoPass { store, spec, frame, ao, out: &mut buffers.ao });
             passes.push(Pass { name: "ao".into(), ms: ms_since(t), rays });
         }
         None => buffers.ao = Vec::new(),
