@@ -135,7 +135,7 @@ pub fn main() -> ExitCode {
         Command::Render(a) if a.stream => stream::run(a),
         Command::Render(a) => render::run(a, &given(&matches, "render")),
         #[cfg(feature = "viewer")]
-        Command::View(a) => view::run(a),
+        Command::View(a) => view::run(a, &given(&matches, "view")),
         Command::Generate(a) => generate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Accuracy(a) => accuracy::run(a),

@@ -294,7 +294,7 @@ pub(crate) fn run(mut a: RenderArgs, given: &[String]) -> Result<()> {
 /// The traversal of ambient-occlusion rays when no `--algo` (or scene
 /// `algo`) names one: `esvo` led the AO pass on the dragon at both 4 and 16
 /// samples per pixel (README, "Scenes").
-const AO_ALGO: Algo = Algo::Esvo;
+pub(crate) const AO_ALGO: Algo = Algo::Esvo;
 
 #[allow(clippy::too_many_arguments)]
 fn render<S: NodeStore>(

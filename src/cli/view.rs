@@ -10,9 +10,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 use svocast::render::Camera;
+use svocast::scene::effects::Lighting;
+use svocast::scene::Scene;
 use svocast::store::{Loader, Streamer};
 use svocast::traverse::Algo;
 use svocast::viewer::{self, Loaded, Options, Streamed, ViewerError};
+use svocast::voxelize::Method;
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct ViewArgs {
@@ -26,6 +29,11 @@ pub(crate) struct ViewArgs {
     /// Where the view starts, as `svocast render` takes it.
     #[command(flatten)]
     camera: CameraArgs,
+    /// A scene file (TOML, as `render --scene` takes it): model, camera,
+    /// window size, lights with shadows, ambient occlusion; keys I and O
+    /// toggle shadows and AO. Flags given on the command line override it.
+    #[arg(long, value_name = "FILE.toml")]
+    scene: Option<PathBuf>,
     /// Octree depth when INPUT is a mesh, 1 to 21 [default: 9].
     #[arg(long, value_name = "N", value_parser = parse_levels, allow_negative_numbers = true)]
     levels: Option<u32>,
@@ -80,7 +88,63 @@ fn script_help() -> String {
     )
 }
 
-pub(crate) fn run(a: ViewArgs) -> Result<()> {
+/// Fills the flags not given on the command line from the scene.
+fn apply_scene(a: &mut ViewArgs, s: &Scene, given: &[String]) {
+    let not = |id: &str| !given.iter().any(|g| g == id);
+    if not("input") && s.model.is_some() {
+        a.input = s.model.clone();
+    }
+    if !a.input.as_ref().is_some_and(|p| is_svo(p)) {
+        if not("levels") && s.levels.is_some() {
+            a.levels = s.levels;
+        }
+        if let (true, Some(m)) = (not("method"), s.method) {
+            a.method = Some(match m {
+                Method::Conservative => MethodArg::Conservative,
+                Method::Subdivide => MethodArg::Subdivide,
+            });
+        }
+    }
+    if not("stop_depth") && s.stop_depth.is_some() {
+        a.stop_depth = s.stop_depth;
+    }
+    if not("algo") && s.algo.is_some() {
+        a.algo = s.algo;
+    }
+    if let (true, Some(w)) = (not("width"), s.width) {
+        a.width = w;
+    }
+    if let (true, Some(h)) = (not("height"), s.height) {
+        a.height = h;
+    }
+    let c = &s.camera;
+    if not("eye") && c.eye.is_some() {
+        a.camera.eye = c.eye;
+    }
+    if not("target") && c.target.is_some() {
+        a.camera.target = c.target;
+    }
+    if let (true, Some(up)) = (not("up"), c.up) {
+        a.camera.up = up;
+    }
+    if let (true, Some(fov)) = (not("fov"), c.fov) {
+        a.camera.fov = fov;
+    }
+}
+
+pub(crate) fn run(mut a: ViewArgs, given: &[String]) -> Result<()> {
+    let scene = a.scene.as_deref().map(Scene::load).transpose()?;
+    if let Some(s) = &scene {
+        apply_scene(&mut a, s, given);
+    }
+    let lighting = scene.as_ref().map(|s| {
+        let mut l = Lighting::of(s);
+        if a.algo.is_none() {
+            l.ao_algo = Some(super::render::AO_ALGO);
+        }
+        l
+    });
+    let background = scene.as_ref().and_then(|s| s.background);
     if let Some(p) = &a.input {
         check_input(p, INPUT)?;
     }
@@ -113,6 +177,8 @@ pub(crate) fn run(a: ViewArgs) -> Result<()> {
         frame_log: a.frame_log.clone(),
         fixed_step: a.fixed_step,
         min_frame: a.min_frame_ms.map(Duration::from_millis),
+        lighting: lighting.clone(),
+        background,
     };
     // An .svo streams through the page store; a mesh is voxelized in memory.
     if let Some(p) = svo {

@@ -9,6 +9,7 @@ use crate::octree::NodeStore;
 use crate::render::{
     model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View, DEFAULT_FOV,
 };
+use crate::scene::effects::{shade_scene, trace_scene, EffectBuffers, FrameSpec, Lighting, Pass, SceneView};
 use crate::traverse::Algo;
 use crate::util::stats;
 use glam::Vec3;
@@ -58,6 +59,12 @@ pub struct Options {
     /// Make every frame take at least this long (for tests of input that
     /// arrives while a frame is being drawn).
     pub min_frame: Option<Duration>,
+    /// A scene's lights and ambient occlusion (`view --scene`): each frame
+    /// runs their passes (keys I and O turn shadows and AO off and on) and
+    /// the title shows each pass's milliseconds.
+    pub lighting: Option<Lighting>,
+    /// The colour of pixels that hit nothing [default: the plain render's].
+    pub background: Option<[u8; 3]>,
 }
 
 /// Key presses in the order the window saw them, however short. minifb calls
@@ -130,7 +137,11 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
     if let Some(a) = opts.algo {
         ctl.algo = a;
     }
-    let shading = Shading::default();
+    let mut shading = Shading::default();
+    if let Some(bg) = opts.background {
+        shading.background = bg;
+    }
+    let mut buffers = EffectBuffers::default();
     let mut pixels = vec![crate::render::pack(shading.background); (w * h) as usize];
     let mut frame = Frame::default();
     let mut script = opts.script.map(Script::new);
@@ -189,10 +200,31 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         let camera = ctl.camera(w, h);
         let (stop, algo) = (ctl.stop_depth, ctl.algo);
         let t_trace = Instant::now();
-        trace_frame(algo, &*store, &camera, stop, targets, &mut frame);
-        let t_shade = Instant::now();
         let sh = Shading { view: ctl.view, ..shading };
-        shade(&*store, &camera, &frame, &sh, &mut pixels);
+        let t_shade;
+        match &opts.lighting {
+            None => {
+                trace_frame(algo, &*store, &camera, stop, targets, &mut frame);
+                t_shade = Instant::now();
+                shade(&*store, &camera, &frame, &sh, &mut pixels);
+            }
+            Some(l) => {
+                // The effects the keys leave on.
+                let mut lighting = l.clone();
+                if !ctl.shadows {
+                    lighting.lights.iter_mut().for_each(|l| l.shadows = false);
+                }
+                if !ctl.ao {
+                    lighting.ambient_occlusion = None;
+                }
+                let spec =
+                    FrameSpec { algo, camera: &camera, stop_depth: stop, lighting: &lighting, targets };
+                title.passes = trace_scene(&*store, &spec, &mut frame, &mut buffers);
+                t_shade = Instant::now();
+                let view = SceneView::Render(ctl.view);
+                title.passes.push(shade_scene(&*store, &spec, &frame, &buffers, view, &sh, &mut pixels));
+            }
+        }
         let t_lod = Instant::now();
         if targets.depth {
             ctl.update_lod(&camera, nearest_hit(&frame));
@@ -509,11 +541,13 @@ fn frame_row(i: usize, f: &FrameRecord, rss: Option<u64>) -> String {
 struct Title {
     recent: std::collections::VecDeque<(Instant, f64)>,
     shown: Instant,
+    /// The last frame's passes, with a scene.
+    passes: Vec<Pass>,
 }
 
 impl Default for Title {
     fn default() -> Self {
-        Title { recent: Default::default(), shown: Instant::now() }
+        Title { recent: Default::default(), shown: Instant::now(), passes: Vec::new() }
     }
 }
 
@@ -540,6 +574,10 @@ impl Title {
             status(ctl)
         );
         t.push_str(&streaming_text(streaming));
+        if !self.passes.is_empty() {
+            let p: Vec<String> = self.passes.iter().map(|p| format!("{} {:.1}", p.name, p.ms)).collect();
+            let _ = write!(t, " | {} ms", p.join(" "));
+        }
         t
     }
 }

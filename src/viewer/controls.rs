@@ -20,6 +20,7 @@ pub const HELP: &[(&str, &str)] = &[
     ("L", "toggle automatic level of detail"),
     ("1 .. 6", "view: shaded, normals, depth near, depth far, node index, traversal cost"),
     ("T", "next traversal algorithm"),
+    ("I / O", "toggle a scene's shadows / ambient occlusion (view --scene)"),
     ("P", "save a screenshot svocast-shot-NNN.png"),
     ("H", "print these controls"),
     ("Esc", "quit"),
@@ -64,6 +65,10 @@ pub struct Controls {
     pub auto_lod: bool,
     pub view: View,
     pub algo: Algo,
+    /// A scene's shadows and ambient occlusion are on (keys I and O; they
+    /// change nothing without a scene that has them).
+    pub shadows: bool,
+    pub ao: bool,
     /// Model units per second at normal speed.
     pub speed: f32,
     /// Unit up vector: yaw turns about it, Q and E move along it.
@@ -91,6 +96,8 @@ impl Controls {
             auto_lod: true,
             view: View::Shaded,
             algo: Algo::fastest(),
+            shadows: true,
+            ao: true,
             // Crossing the model takes about two seconds whatever its units.
             speed: 0.5 * root.size,
             up,
@@ -163,6 +170,8 @@ impl Controls {
                 let i = all.iter().position(|&a| a == self.algo).unwrap_or(0);
                 self.algo = all[(i + 1) % all.len()];
             }
+            Key::I => self.shadows = !self.shadows,
+            Key::O => self.ao = !self.ao,
             Key::P => return Some(Action::Screenshot),
             Key::H => return Some(Action::Help),
             Key::Escape => return Some(Action::Quit),
@@ -223,6 +232,12 @@ mod tests {
             c.press(Key::Minus);
         }
         assert_eq!(c.stop_depth, 1);
+        assert!(c.shadows && c.ao);
+        c.press(Key::I);
+        c.press(Key::O);
+        assert!(!c.shadows && !c.ao, "I and O toggle shadows and AO");
+        c.press(Key::O);
+        assert!(c.ao);
         c.press(Key::L);
         assert!(c.auto_lod);
         c.update_lod(&c.camera(320, 240), Some(1.0));
