@@ -439,3 +439,30 @@ fn the_frame_log_has_a_row_per_frame_within_the_memory_budget() {
     assert!(num(&rows[rows.len() - 1], "resident_bytes") > 0.0);
     assert!(depths.len() > 1, "the close-up asks for another depth: {depths:?}");
 }
+
+#[test]
+fn a_scene_in_the_viewer_has_its_shadows_and_ao_and_keys_toggle_them() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = format!(
+        "model = {:?}\nlevels = 7\n[image]\nwidth = 160\nheight = 120\n\
+         [[light]]\ntype = \"directional\"\ndirection = [0.4, 1, 0.3]\n\
+         [ambient_occlusion]\nsamples = 4\nradius = 1.0\n",
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bunny.obj")
+    );
+    std::fs::write(dir.path().join("s.toml"), scene).unwrap();
+    let script = "frames 2\nscreenshot both.png\nkey I\nframes 2\nscreenshot no_shadows.png\n\
+                  key O\nframes 2\nscreenshot neither.png\nkey I\nkey O\nframes 2\nscreenshot again.png\nquit\n";
+    std::fs::write(dir.path().join("s.txt"), script).unwrap();
+    let o =
+        view(Some(&x.display), dir.path(), &["--scene", "s.toml", "--stop-depth", "7", "--script", "s.txt"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let [both, no_shadows, neither, again] =
+        ["both", "no_shadows", "neither", "again"].map(|n| rgb(&dir.path().join(format!("{n}.png"))));
+    assert_eq!(both.dimensions(), (160, 120), "the window's size from the scene");
+    assert!(differing_pixels(&both, &no_shadows) > 50, "I turns shadows off");
+    assert!(differing_pixels(&no_shadows, &neither) > 50, "O turns AO off");
+    assert!(both == again, "I and O again turn both back on");
+}
