@@ -20,7 +20,7 @@ fn bench_one<T: Traversal>(
 ) {
     let cam = Camera::framing(&t.root, w, h);
     let mut frame = Frame::default();
-    let targets = Targets { depth: false, cost: false };
+    let targets = Targets { depth: false, cost: false, ..Targets::default() };
     c.bench_function(T::NAME, |b| {
         b.iter(|| trace_frame_with::<T, _>(t, &cam, t.levels, targets, &mut frame))
     });

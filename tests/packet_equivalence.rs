@@ -1,7 +1,8 @@
 //! Whole-image cross-check of the fast traversals against the scalar one: index
 //! and depth buffers must be equal byte for byte (`packet`, `packet-fast`) on the
 //! repository's models from several cameras, including one with the eye inside
-//! the model's root cube; `esvo` must hit the same node on all but a few pixels.
+//! the model's root cube, with every leaf shape; `esvo` must hit the same node on
+//! all but a few pixels.
 //! The full dragon at 10 levels runs when `$SVOCAST_DRAGON` names it.
 mod common;
 
@@ -10,7 +11,7 @@ use std::path::Path;
 use svocast::mesh::Mesh;
 use svocast::octree::Octree;
 use svocast::render::{trace_frame, Camera, Frame, Targets};
-use svocast::traverse::Algo;
+use svocast::traverse::{Algo, Leaf};
 use svocast::voxelize::{Method, Options};
 
 fn tree(path: &Path, levels: u32) -> Octree {
@@ -33,20 +34,22 @@ fn cameras(t: &Octree, (w, h): (u32, u32)) -> Vec<Camera> {
     ]
 }
 
-fn assert_frames_equal(algo: Algo, name: &str, t: &Octree, cameras: &[Camera]) {
+fn assert_frames_equal(algo: Algo, leaf: Leaf, name: &str, t: &Octree, cameras: &[Camera]) {
+    let targets = Targets { leaf, ..Targets::default() };
     for (i, cam) in cameras.iter().enumerate() {
         for stop in [t.levels, t.levels - 3] {
             let (mut want, mut got) = (Frame::default(), Frame::default());
-            trace_frame(Algo::Scalar, t, cam, stop, Targets::default(), &mut want);
-            trace_frame(algo, t, cam, stop, Targets::default(), &mut got);
+            trace_frame(Algo::Scalar, t, cam, stop, targets, &mut want);
+            trace_frame(algo, t, cam, stop, targets, &mut got);
             assert!(want.hit_pixels() > 0, "{name} camera {i}: nothing in view");
             let bad = (0..want.index.len()).find(|&p| {
                 want.index[p] != got.index[p] || want.depth[p].to_bits() != got.depth[p].to_bits()
             });
             if let Some(p) = bad {
                 panic!(
-                    "{name}, camera {i}, stop {stop}, {}: pixel {p} scalar ({}, {:e}) vs ({}, {:e})",
+                    "{name}, camera {i}, stop {stop}, {} ({} leaves): pixel {p} scalar ({}, {:e}) vs ({}, {:e})",
                     algo.name(),
+                    leaf.name(),
                     want.index[p],
                     want.depth[p],
                     got.index[p],
@@ -61,10 +64,11 @@ fn assert_frames_equal(algo: Algo, name: &str, t: &Octree, cameras: &[Camera]) {
 /// (the traversal's unit tests enumerate these ties against an f64 reference),
 /// so whole images may differ on a few pixels; where the node is the same, so
 /// is the distance, to f32 precision.
-fn assert_esvo_close(name: &str, t: &Octree, cam: &Camera) {
+fn assert_esvo_close(leaf: Leaf, name: &str, t: &Octree, cam: &Camera) {
+    let targets = Targets { leaf, ..Targets::default() };
     let (mut s, mut e) = (Frame::default(), Frame::default());
-    trace_frame(Algo::Scalar, t, cam, t.levels, Targets::default(), &mut s);
-    trace_frame(Algo::Esvo, t, cam, t.levels, Targets::default(), &mut e);
+    trace_frame(Algo::Scalar, t, cam, t.levels, targets, &mut s);
+    trace_frame(Algo::Esvo, t, cam, t.levels, targets, &mut e);
     let mut same = 0usize;
     for p in 0..s.index.len() {
         if s.index[p] == e.index[p] {
@@ -73,21 +77,29 @@ fn assert_esvo_close(name: &str, t: &Octree, cam: &Camera) {
                 let scale = s.depth[p].max(t.root.size);
                 assert!(
                     (s.depth[p] - e.depth[p]).abs() <= 1e-4 * scale,
-                    "{name}: pixel {p} distances differ"
+                    "{name}, {} leaves: pixel {p} distances differ",
+                    leaf.name()
                 );
             }
         }
     }
     let frac = same as f64 / s.index.len() as f64;
-    assert!(frac >= 0.999, "{name}: esvo hits the scalar's node on only {:.4} % of pixels", 100.0 * frac);
+    assert!(
+        frac >= 0.999,
+        "{name}, {} leaves: esvo hits the scalar's node on only {:.4} % of pixels",
+        leaf.name(),
+        100.0 * frac
+    );
     assert!(s.hit_pixels() > s.index.len() / 10, "{name}: the model is in view");
 }
 
 fn all_traversals(name: &str, t: &Octree, size: (u32, u32)) {
     let cams = cameras(t, size);
-    assert_frames_equal(Algo::Packet, name, t, &cams);
-    assert_frames_equal(Algo::PacketFast, name, t, &cams);
-    assert_esvo_close(name, t, &cams[0]);
+    for &leaf in Leaf::ALL {
+        assert_frames_equal(Algo::Packet, leaf, name, t, &cams);
+        assert_frames_equal(Algo::PacketFast, leaf, name, t, &cams);
+        assert_esvo_close(leaf, name, t, &cams[0]);
+    }
 }
 
 #[test]
@@ -120,6 +132,8 @@ fn full_dragon_images_match_scalar() {
     let t = tree(&path, 10);
     all_traversals("full dragon", &t, (320, 240));
     let framed = [Camera::framing(&t.root, 1024, 768)];
-    assert_frames_equal(Algo::Packet, "full dragon 1024x768", &t, &framed);
-    assert_frames_equal(Algo::PacketFast, "full dragon 1024x768", &t, &framed);
+    for &leaf in Leaf::ALL {
+        assert_frames_equal(Algo::Packet, leaf, "full dragon 1024x768", &t, &framed);
+        assert_frames_equal(Algo::PacketFast, leaf, "full dragon 1024x768", &t, &framed);
+    }
 }

@@ -594,3 +594,90 @@ fn timing() {
         }
     }
 }
+
+/// Issue 11, point 4: closed meshes voxelized conservatively and cast with
+/// plane leaves stay closed. Each leaf's slab holds its triangles clipped to
+/// its cube, so a ray leaving the surface crosses it in some leaf's slab;
+/// 90,000 rays from inside (random directions, axis-parallel, lattice
+/// diagonals, aimed exactly at mesh vertices and at lattice points) all hit,
+/// in every traversal, and with packets bit for bit the scalar's.
+#[test]
+fn closed_meshes_with_plane_leaves_are_never_leaked_through() {
+    use svocast::octree::Octree;
+    use svocast::traverse::esvo::Esvo;
+    use svocast::traverse::packet::Packet;
+    use svocast::traverse::packet_fast::PacketFast;
+    use svocast::traverse::scalar::Scalar;
+    use svocast::traverse::{trace_one_shaped, NoCounters, Plane, RayPacket, Traversal};
+    let mut state = 0x1234_5678_9abc_def0u64;
+    let mut next = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let mut f = move || (next() >> 40) as f32 / (1u64 << 24) as f32;
+    let levels = 6;
+    let mut total = 0;
+    let mut planes = 0usize;
+    for (name, m, inside) in closed_shapes(levels) {
+        let t = Octree::from_mesh(&m, &opts(levels, Method::Conservative)).unwrap();
+        planes += t.nodes.iter().filter(|d| d.is_leaf() && d.flags != 0).count();
+        let root = t.root;
+        let leaf = root.size / (1u32 << levels) as f32;
+        let o = root.min
+            + (Vec3::new(inside[0] as f32, inside[1] as f32, inside[2] as f32) + Vec3::splat(0.5)) * leaf;
+        let mut dirs = Vec::new();
+        for i in 0..30_000 {
+            let d = match i % 5 {
+                0 | 1 => loop {
+                    let v = Vec3::new(f(), f(), f()) * 2.0 - Vec3::ONE;
+                    if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                        break v.normalize();
+                    }
+                },
+                2 => [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z]
+                    [(f() * 6.0) as usize % 6],
+                // Exactly at a vertex of the mesh (where triangles meet).
+                3 => (m.positions[(f() * m.positions.len() as f32) as usize % m.positions.len()] - o)
+                    .normalize(),
+                // At a lattice point (cube corners and edges of the leaves).
+                _ => {
+                    let c = Vec3::new(f(), f(), f()) * (1u32 << levels) as f32;
+                    (root.min + c.floor() * leaf - o).normalize()
+                }
+            };
+            if d.is_finite() {
+                dirs.push(d);
+            }
+        }
+        total += dirs.len();
+        for chunk in dirs.chunks(8) {
+            let mut rays = RayPacket { origin: o, dirs: [Vec3::X; 8], valid: 0 };
+            for (k, &d) in chunk.iter().enumerate() {
+                rays.dirs[k] = d;
+                rays.valid |= 1 << k;
+            }
+            let want = Scalar::trace_shaped::<Plane, _, _>(&t, &rays, levels, &mut NoCounters);
+            for k in 0..chunk.len() {
+                assert!(want[k].is_hit(), "{name}: the ray from {o} along {} escaped", chunk[k]);
+                let e = trace_one_shaped::<Esvo, Plane, _>(&t, o, chunk[k], levels);
+                assert!(e.is_hit(), "{name}: esvo's ray from {o} along {} escaped", chunk[k]);
+            }
+            for got in [
+                Packet::trace_shaped::<Plane, _, _>(&t, &rays, levels, &mut NoCounters),
+                PacketFast::trace_shaped::<Plane, _, _>(&t, &rays, levels, &mut NoCounters),
+            ] {
+                for k in 0..chunk.len() {
+                    assert!(
+                        got[k].node == want[k].node && got[k].t.to_bits() == want[k].t.to_bits(),
+                        "{name}"
+                    );
+                }
+            }
+        }
+    }
+    assert_eq!(total, 90_000);
+    assert!(planes > 1000, "only {planes} plane leaves");
+}

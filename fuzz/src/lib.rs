@@ -53,12 +53,12 @@ pub fn render<S: NodeStore + Sync + ?Sized>(store: &S, slots: u64, stop: u32) {
     let mut pixels = Vec::new();
     for cam in cameras(store) {
         for &algo in Algo::ALL {
-            trace_frame(algo, store, &cam, stop, Targets { depth: true, cost: true }, &mut frame);
+            trace_frame(algo, store, &cam, stop, Targets { depth: true, cost: true, ..Targets::default() }, &mut frame);
             if let Some(bad) = frame.index.iter().find(|&&i| i != u32::MAX && i as u64 >= slots) {
                 panic!("{}: a hit on node {bad} of {slots}", algo.name());
             }
         }
-        trace_frame(Algo::Scalar, store, &cam, stop, Targets { depth: true, cost: true }, &mut frame);
+        trace_frame(Algo::Scalar, store, &cam, stop, Targets { depth: true, cost: true, ..Targets::default() }, &mut frame);
         for view in
             [View::Shaded, View::Normals, View::DepthNear, View::DepthFar, View::NodeIndex, View::Cost]
         {

@@ -14,7 +14,7 @@ pub mod chart;
 use crate::octree::Octree;
 use crate::render::{time_frames, Camera, Frame, Targets};
 use crate::store::{file, Loader, SvoError};
-use crate::traverse::Algo;
+use crate::traverse::{Algo, Leaf};
 use crate::util::stats;
 
 /// One model: its memory figures and the page store the frames render from.
@@ -45,6 +45,8 @@ impl Model {
 pub struct Record {
     pub model: String,
     pub algo: &'static str,
+    /// The leaf shape (`--leaf`).
+    pub leaf: &'static str,
     pub width: u32,
     pub height: u32,
     pub fps: f64,
@@ -91,11 +93,13 @@ pub struct Step<'a> {
 /// warm-up one, each record giving the median. Runs on the
 /// current rayon pool, whose size the caller gives as `threads`; `progress`
 /// hears of each record before it is timed, and once more when all are done.
+/// Leaves are hit as `leaf`.
 pub fn measure(
     models: &[Model],
     resolutions: &[(u32, u32)],
     frames: usize,
     threads: usize,
+    leaf: Leaf,
     mut progress: impl FnMut(Step),
 ) -> Vec<Record> {
     let cpu = cpu_name();
@@ -109,7 +113,7 @@ pub fn measure(
                 let done = records.len();
                 progress(Step { done, total, model: &m.name, algo, width: w, height: h });
                 let camera = Camera::framing(&m.tree.root, w, h);
-                let (stop, targets) = (m.tree.levels, Targets::default());
+                let (stop, targets) = (m.tree.levels, Targets { leaf, ..Targets::default() });
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, frames);
                 let median = stats::median(&ms);
@@ -117,6 +121,7 @@ pub fn measure(
                 records.push(Record {
                     model: m.name.clone(),
                     algo: algo.name(),
+                    leaf: leaf.name(),
                     width: w,
                     height: h,
                     fps: 1e3 / median,
@@ -212,8 +217,9 @@ mod tests {
         let models = [Model::virtualize("bunny".into(), tree).unwrap()];
         let resolutions = [(16, 12), (8, 6)];
         let mut steps = Vec::new();
-        let records =
-            measure(&models, &resolutions, 1, 1, |s| steps.push((s.done, s.total, s.algo, s.width)));
+        let records = measure(&models, &resolutions, 1, 1, Leaf::Cube, |s| {
+            steps.push((s.done, s.total, s.algo, s.width))
+        });
         let total = Algo::ALL.len() * resolutions.len();
         assert_eq!(records.len(), total);
         assert_eq!(steps.len(), total + 1, "one step per record and one at the end");

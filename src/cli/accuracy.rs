@@ -3,7 +3,7 @@
 //! (library module `accuracy`).
 
 use super::args::{check_input, show};
-use super::args::{parse_levels, parse_positive, parse_side, parse_threads};
+use super::args::{leaf_parser, parse_levels, parse_positive, parse_side, parse_threads};
 use super::{stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -11,7 +11,7 @@ use svocast::accuracy::{cameras, voxel_size, Errors, Reference, Summary};
 use svocast::mesh::Mesh;
 use svocast::render::{model_bounds, time_frames, trace_frame, Frame, Targets};
 use svocast::store::file;
-use svocast::traverse::Algo;
+use svocast::traverse::{Algo, Leaf};
 use svocast::util::{plural, stats::median, temp::TempPath};
 
 #[derive(clap::Args, Debug)]
@@ -25,6 +25,9 @@ pub(crate) struct AccuracyArgs {
     /// Voxelization methods to measure, comma-separated.
     #[arg(long, value_name = "METHOD,…", value_delimiter = ',', default_value = "conservative,subdivide")]
     method: Vec<MethodArg>,
+    /// Leaf shapes to measure, comma-separated (each on the same tree).
+    #[arg(long, value_name = "SHAPE,…", value_delimiter = ',', default_value = "cube", value_parser = leaf_parser())]
+    leaf: Vec<Leaf>,
     /// Stop depths to measure (each at most the tree's levels); default: the leaves.
     #[arg(long, value_name = "N,…", value_delimiter = ',', value_parser = parse_levels)]
     stop_depth: Vec<u32>,
@@ -59,7 +62,7 @@ pub(crate) struct AccuracyArgs {
 struct Record {
     levels: u32,
     method: &'static str,
-    /// The leaf shape: cubes, the only one so far.
+    /// The leaf shape (`--leaf`).
     leaf: &'static str,
     stop_depth: u32,
     nodes: u64,
@@ -133,7 +136,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             d.dedup();
             d
         };
-        for stop_depth in depths {
+        for (stop_depth, leaf) in depths.iter().flat_map(|&d| a.leaf.iter().map(move |&l| (d, l))) {
             let mut errors = Errors::default();
             let mut ms = 0.0;
             let mut frame = Frame::default();
@@ -144,12 +147,19 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
                         &tree,
                         cam,
                         stop_depth,
-                        Targets { depth: false, cost: false },
+                        Targets { depth: false, cost: false, leaf },
                         &mut frame,
                         a.frames,
                     );
                     ms += median(&t);
-                    trace_frame(algo, &tree, cam, stop_depth, Targets::default(), &mut frame);
+                    trace_frame(
+                        algo,
+                        &tree,
+                        cam,
+                        stop_depth,
+                        Targets { leaf, ..Targets::default() },
+                        &mut frame,
+                    );
                 });
                 errors.add(&frame, truth, &tree);
             }
@@ -158,7 +168,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             records.push(Record {
                 levels,
                 method: method.name(),
-                leaf: "cube",
+                leaf: leaf.name(),
                 stop_depth,
                 nodes: tree.node_count(),
                 disk_bytes: written.disk_bytes,

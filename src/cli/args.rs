@@ -8,7 +8,7 @@ use glam::Vec3;
 use std::path::Path;
 use svocast::octree::NodeStore;
 use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
-use svocast::traverse::Algo;
+use svocast::traverse::{Algo, Leaf};
 use svocast::voxelize::MAX_LEVELS;
 
 /// `X,Y,Z`, as viewer scripts' `camera` command takes it too.
@@ -201,6 +201,20 @@ pub(crate) fn algo_parser() -> impl TypedValueParser<Value = Algo> {
     });
     PossibleValuesParser::new(values.collect::<Vec<_>>())
         .map(|s| Algo::from_name(&s).unwrap_or_else(Algo::fastest))
+}
+
+/// `--leaf`: the leaf shapes, each with what it is, for the help.
+pub(crate) fn leaf_parser() -> impl TypedValueParser<Value = Leaf> {
+    let values = Leaf::ALL.iter().map(|&l| {
+        PossibleValue::new(l.name()).help(match l {
+            Leaf::Cube => "the leaf's cube, hit where the ray enters it",
+            Leaf::Sphere => "a ball of radius sqrt(2) half edges around the leaf's centre, within its cube",
+            Leaf::Plane => {
+                "the surface's own plane in the leaf: a slab along its normal holding its triangles                  (cube where the file has none)"
+            }
+        })
+    });
+    PossibleValuesParser::new(values.collect::<Vec<_>>()).map(|s| Leaf::from_name(&s).unwrap_or_default())
 }
 
 /// Refuses a directory given where a file is read, before anything else is.

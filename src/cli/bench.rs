@@ -1,13 +1,14 @@
 //! `svocast bench`: the thesis's Table 5.1 for this machine (library module
 //! `bench`), on the bundled bunny (or `--model`) and the generated hairball.
 
-use super::args::{parse_levels, parse_positive, parse_threads};
+use super::args::{leaf_parser, parse_levels, parse_positive, parse_threads};
 use super::{is_svo, load_input, stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use std::path::PathBuf;
 use svocast::bench::{measure, table, Model, Step};
 use svocast::generate::{hairball, HairballOptions};
+use svocast::traverse::Leaf;
 use svocast::util::plural;
 
 #[derive(clap::Args, Debug)]
@@ -22,6 +23,9 @@ pub(crate) struct BenchArgs {
     /// Timed frames per figure (the median is reported), after one warm-up frame.
     #[arg(long, value_name = "N", default_value_t = 10, value_parser = parse_positive, allow_negative_numbers = true)]
     frames: usize,
+    /// What a ray hits in a leaf [default: cube].
+    #[arg(long, value_parser = leaf_parser())]
+    leaf: Option<Leaf>,
     /// Worker threads; 0 is one per core.
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
@@ -81,7 +85,9 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     }
 
     let bar = stderr_bar("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}");
-    let records = pool.install(|| measure(&models, &a.resolutions, a.frames, threads, |s| show(&bar, s)));
+    let records = pool.install(|| {
+        measure(&models, &a.resolutions, a.frames, threads, a.leaf.unwrap_or_default(), |s| show(&bar, s))
+    });
     bar.finish_and_clear();
     let table = table(&models, &records, &a.resolutions);
     if a.json {

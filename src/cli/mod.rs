@@ -22,6 +22,7 @@ use svocast::mesh::Mesh;
 use svocast::octree::Octree;
 use svocast::render::framing::BOUNDS_DEPTH;
 use svocast::store::{file, Loader, Request};
+use svocast::traverse::leaf::{Slab, SLAB_BYTES};
 use svocast::util::plural;
 use svocast::voxelize::{self, Method, Progress};
 
@@ -112,7 +113,9 @@ struct InfoArgs {
     file: PathBuf,
     /// Print one JSON object instead of the text: version, levels, root_min,
     /// root_size, nodes, nodes_per_level, disk_bytes, runtime_bytes, page_size,
-    /// pages, subspaces.
+    /// pages, subspaces, codec, plane_leaves (leaves with a plane-leaf slab),
+    /// leaf_shape_bytes (the descriptor bytes those slabs use) and
+    /// leaf_shape_added_bytes (what they add to the nodes: 0).
     #[arg(long)]
     json: bool,
 }
@@ -372,6 +375,10 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
     // What a full load through the page store holds: every page in a slot.
     let runtime = header.runtime_bytes();
     let per_node = |bytes: u64| bytes as f64 / tree.node_count().max(1) as f64;
+    // Plane leaves' slabs live in bytes a leaf's descriptor has free: they use
+    // SLAB_BYTES of each such leaf and add none to the node's 12.
+    let plane_leaves = tree.nodes.iter().filter(|d| Slab::of(d).is_some()).count() as u64;
+    let leaf_shape_bytes = plane_leaves * SLAB_BYTES;
     if a.json {
         let j = serde_json::json!({
             "file": a.file, "version": header.version, "levels": tree.levels,
@@ -381,6 +388,7 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             "bytes_per_node": per_node(runtime), "disk_bytes_per_node": per_node(disk),
             "page_size": header.page_size, "pages": header.page_count, "subspaces": svo.links.len(),
             "codec": format!("{:?}", svo.codec()).to_lowercase(),
+            "plane_leaves": plane_leaves, "leaf_shape_bytes": leaf_shape_bytes, "leaf_shape_added_bytes": 0,
         });
         println!("{j}");
     } else {
@@ -393,6 +401,10 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             tree.nodes_per_level.last().unwrap_or(&0)
         );
         println!("  per level   {:?}", tree.nodes_per_level);
+        println!(
+            "  plane leaves {} ({} bytes of slabs, in the leaves' free descriptor bytes: none added)",
+            plane_leaves, leaf_shape_bytes
+        );
         println!(
             "  pages       {} of {} nodes, {} subspace links",
             header.page_count,

@@ -1,8 +1,8 @@
 //! `svocast render`: trace frames, shade, write the PNG and the raw targets.
 
 use super::args::{
-    algo_parser, check_input, check_output_not_input, parse_count, parse_levels, parse_megabytes,
-    parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show, CameraArgs,
+    algo_parser, check_input, check_output_not_input, leaf_parser, parse_count, parse_levels,
+    parse_megabytes, parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
@@ -13,7 +13,7 @@ use std::time::Instant;
 use svocast::octree::{NodeStore, Octree};
 use svocast::render::{output, shade, time_frames, Frame, ImageFormat, Shading, Targets, View};
 use svocast::store::Loader;
-use svocast::traverse::Algo;
+use svocast::traverse::{Algo, Leaf};
 use svocast::util::{plural, stats};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -70,6 +70,9 @@ pub(crate) struct RenderArgs {
     /// Traversal algorithm [default: packet-fast].
     #[arg(long, value_parser = algo_parser())]
     pub(crate) algo: Option<Algo>,
+    /// What a ray hits in a leaf; --depth-out is the distance to that hit [default: cube].
+    #[arg(long, value_parser = leaf_parser())]
+    pub(crate) leaf: Option<Leaf>,
     /// Worker threads; 0 is one per core.
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     pub(crate) threads: usize,
@@ -195,8 +198,12 @@ fn render<S: NodeStore>(
     let algo = a.algo.unwrap_or_else(Algo::fastest);
     let view: View = a.view.into();
     // Only the targets something reads are filled.
-    let targets =
-        Targets { depth: a.depth_out.is_some() || view.needs_depth(), cost: a.stats || view.needs_cost() };
+    let leaf = a.leaf.unwrap_or_default();
+    let targets = Targets {
+        depth: a.depth_out.is_some() || view.needs_depth(),
+        cost: a.stats || view.needs_cost(),
+        leaf,
+    };
 
     let mut frame = Frame::default();
     let ms = pool.install(|| time_frames(algo, store, &camera, stop, targets, &mut frame, a.frames));
@@ -211,11 +218,12 @@ fn render<S: NodeStore>(
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
     eprintln!(
-        "{name}: {}x{} {} rays, {} at stop depth {stop}/{levels}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        "{name}: {}x{} {} rays, {} ({} leaves) at stop depth {stop}/{levels}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
         a.width,
         a.height,
         rays,
         algo.name(),
+        leaf.name(),
         plural(threads, "thread"),
         plural(a.frames, "frame"),
         rays / median / 1e3,
@@ -237,7 +245,7 @@ fn render<S: NodeStore>(
     }
     if a.json {
         let mut j = serde_json::json!({
-            "input": name, "algo": algo.name(), "width": a.width, "height": a.height,
+            "input": name, "algo": algo.name(), "leaf": leaf.name(), "width": a.width, "height": a.height,
             "threads": threads, "frames": a.frames, "levels": levels, "stop_depth": stop,
             "best_ms": best, "median_ms": median, "frame_ms": ms,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,

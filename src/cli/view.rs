@@ -1,8 +1,8 @@
 //! `svocast view`: the interactive viewer over an .svo, a mesh or the bundled model.
 
 use super::args::{
-    algo_parser, check_input, parse_count, parse_levels, parse_megabytes, parse_seconds, parse_side,
-    parse_threads, CameraArgs,
+    algo_parser, check_input, leaf_parser, parse_count, parse_levels, parse_megabytes, parse_seconds,
+    parse_side, parse_threads, CameraArgs,
 };
 use super::{is_svo, load_coarse, load_input, mesh_settings, stop_depth, threads, MethodArg, INPUT};
 use anyhow::{bail, Context, Result};
@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use svocast::render::Camera;
 use svocast::store::{Loader, Streamer};
-use svocast::traverse::Algo;
+use svocast::traverse::{Algo, Leaf};
 use svocast::viewer::{self, Loaded, Options, Streamed, ViewerError};
 
 #[derive(clap::Args, Debug)]
@@ -38,6 +38,9 @@ pub(crate) struct ViewArgs {
     /// Traversal algorithm to start with [default: packet-fast; T cycles].
     #[arg(long, value_parser = algo_parser())]
     algo: Option<Algo>,
+    /// What a ray hits in a leaf [default: cube].
+    #[arg(long, value_parser = leaf_parser())]
+    leaf: Option<Leaf>,
     /// Worker threads; 0 is one per core.
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
@@ -109,6 +112,7 @@ pub(crate) fn run(a: ViewArgs) -> Result<()> {
         name,
         camera: Some(camera),
         algo: a.algo,
+        leaf: a.leaf.unwrap_or_default(),
         script,
         frame_log: a.frame_log.clone(),
         fixed_step: a.fixed_step,

@@ -44,7 +44,7 @@ pub fn parent_level(below: &[(u64, BuildNode)]) -> Vec<(u64, BuildNode)> {
             i += 1;
         }
         let (color, normal) = average(&group);
-        level.push((parent, BuildNode { color, child_mask: mask, normal }));
+        level.push((parent, BuildNode { color, child_mask: mask, normal, slab: BuildNode::NO_SLAB }));
     }
     level
 }
@@ -88,10 +88,8 @@ impl ChunkedBuild {
         for d in (depth + 1..=self.levels).rev() {
             self.close(d, sink)?;
         }
-        let mut level: Vec<(u64, BuildNode)> = voxels
-            .iter()
-            .map(|v| (v.key, BuildNode { color: v.color, child_mask: 0, normal: v.normal }))
-            .collect();
+        let mut level: Vec<(u64, BuildNode)> =
+            voxels.iter().map(|v| (v.key, BuildNode::leaf(v.color, v.normal, v.slab))).collect();
         for d in (depth + 1..=self.levels).rev() {
             for (key, node) in &level {
                 sink.node(d, *key, node)?;
@@ -186,12 +184,7 @@ pub fn build_from_voxels(root: RootCube, levels: u32, voxels: &[Voxel]) -> Octre
     }
     // Bottom-up: each level as (key, node); parents group children by key >> 3.
     let mut per_level: Vec<Vec<(u64, BuildNode)>> = Vec::with_capacity(levels as usize + 1);
-    per_level.push(
-        voxels
-            .iter()
-            .map(|v| (v.key, BuildNode { color: v.color, child_mask: 0, normal: v.normal }))
-            .collect(),
-    );
+    per_level.push(voxels.iter().map(|v| (v.key, BuildNode::leaf(v.color, v.normal, v.slab))).collect());
     for _ in 0..levels {
         let above = parent_level(per_level.last().unwrap());
         per_level.push(above);
@@ -289,7 +282,7 @@ mod tests {
     use crate::util::morton::path_key;
 
     fn vox(x: u32, y: u32, z: u32, levels: u32, color: [u8; 3], normal: [f32; 3]) -> Voxel {
-        Voxel { key: path_key(x, y, z, levels), color, normal }
+        Voxel { key: path_key(x, y, z, levels), color, normal, slab: None }
     }
 
     fn sorted(mut v: Vec<Voxel>) -> Vec<Voxel> {

@@ -18,6 +18,7 @@
 //! once, at the end.
 
 use crate::geom::{oct_decode, oct_encode, RootCube};
+use crate::traverse::leaf::{Slab, FLAG_SLAB};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -27,11 +28,13 @@ use glam::Vec3;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct Descriptor {
     /// An inner node: the index of its first child; the others follow it. A
-    /// leaf: free (reserved for a leaf's shape data; written zero).
+    /// leaf: its plane-leaf slab ([`crate::traverse::leaf::Slab`]) when
+    /// `flags` says so, else zero.
     pub first_child: u32,
     /// Bit `k` set: child with thesis child index `k` exists.
     pub child_mask: u8,
-    /// Reserved, written zero.
+    /// A leaf: [`crate::traverse::leaf::FLAG_SLAB`] when `first_child` holds
+    /// a slab. Otherwise zero.
     pub flags: u8,
     /// The node's normal, octahedral ([`crate::geom::oct_encode`]).
     pub normal: u16,
@@ -95,21 +98,37 @@ pub const NODE_BYTES: u64 = (std::mem::size_of::<Descriptor>() + std::mem::size_
 
 /// A node while the hierarchy is built: colour, float normal and child mask, so
 /// that inner nodes average their children's normals before anything is
-/// quantised.
+/// quantised; and a leaf's plane-leaf slab, [`BuildNode::NO_SLAB`] for none.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BuildNode {
     pub color: [u8; 3],
     pub child_mask: u8,
     pub normal: [f32; 3],
+    /// A leaf's slab bounds [lo, hi] ([`crate::traverse::leaf::Slab`]); lo > hi
+    /// for none. Inner nodes' are ignored.
+    pub slab: [i16; 2],
 }
 
 impl BuildNode {
-    /// The stored node, children not yet placed (`first_child` zero).
+    /// The `slab` of a node without one.
+    pub const NO_SLAB: [i16; 2] = [1, 0];
+
+    /// A leaf from its voxel.
+    pub fn leaf(color: [u8; 3], normal: [f32; 3], slab: Option<Slab>) -> BuildNode {
+        let slab = slab.map_or(Self::NO_SLAB, |s| [s.lo, s.hi]);
+        BuildNode { color, child_mask: 0, normal, slab }
+    }
+
+    /// The stored node, children not yet placed (an inner node's `first_child`
+    /// zero; a leaf's holds its slab).
     pub fn quantise(&self) -> (Descriptor, Attributes) {
         let normal = oct_encode(Vec3::from(self.normal));
+        let [lo, hi] = self.slab;
+        let (first_child, flags) =
+            if self.child_mask == 0 && lo <= hi { (Slab { lo, hi }.bits(), FLAG_SLAB) } else { (0, 0) };
         (
-            Descriptor { first_child: 0, child_mask: self.child_mask, flags: 0, normal },
+            Descriptor { first_child, child_mask: self.child_mask, flags, normal },
             Attributes { color: self.color, spare: 0 },
         )
     }
@@ -140,7 +159,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<Descriptor>(), 8);
         assert_eq!(std::mem::size_of::<Attributes>(), 4);
         assert_eq!(NODE_BYTES, 12);
-        assert_eq!(std::mem::size_of::<BuildNode>(), 16);
+        assert_eq!(std::mem::size_of::<BuildNode>(), 20);
     }
 
     #[test]

@@ -3,22 +3,28 @@
 
 use super::Camera;
 use crate::octree::NodeStore;
-use crate::traverse::{Algo, AlgoVisitor, Counters, Hit, LaneCounters, NoCounters, RayPacket, Traversal};
+use crate::traverse::{
+    Algo, AlgoVisitor, Counters, Hit, LaneCounters, Leaf, LeafShape, LeafVisitor, NoCounters, RayPacket,
+    Traversal,
+};
 use rayon::prelude::*;
 
-/// Which render targets a frame fills. The index buffer is always written (the
-/// shader reads it); the depth buffer only when something consumes it, so a frame
-/// whose depth nobody reads pays nothing for it.
+/// Which render targets a frame fills, and the leaf shape whose hits fill
+/// them. The index buffer is always written (the shader reads it); the depth
+/// buffer only when something consumes it, so a frame whose depth nobody reads
+/// pays nothing for it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Targets {
     pub depth: bool,
     /// Per-pixel node-visit counts (the traversal-cost view, lane statistics).
     pub cost: bool,
+    /// What a ray hits in a leaf (`--leaf`); the depth is that hit's.
+    pub leaf: Leaf,
 }
 
 impl Default for Targets {
     fn default() -> Self {
-        Targets { depth: true, cost: false }
+        Targets { depth: true, cost: false, leaf: Leaf::Cube }
     }
 }
 
@@ -29,7 +35,8 @@ pub struct Frame {
     pub height: u32,
     /// Node index per pixel; [`Hit::MISS_NODE`] for a miss.
     pub index: Vec<u32>,
-    /// Distance from the eye to where the ray enters the node; +∞ for a miss.
+    /// Distance from the eye to where the ray enters the node (or hits the
+    /// leaf's shape, [`Targets::leaf`]); +∞ for a miss.
     /// Empty when the frame was traced without a depth target.
     pub depth: Vec<f32>,
     /// Node visits per pixel; empty unless requested.
@@ -98,9 +105,35 @@ impl<S: NodeStore + ?Sized> AlgoVisitor for TraceFrame<'_, S> {
     }
 }
 
+/// The frame of traversal `T` with the leaf shape [`Leaf::dispatch`] picks.
+struct TraceShaped<'a, T, S: NodeStore + ?Sized> {
+    frame: TraceFrame<'a, S>,
+    traversal: std::marker::PhantomData<T>,
+}
+
+impl<T: Traversal, S: NodeStore + ?Sized> LeafVisitor for TraceShaped<'_, T, S> {
+    type Output = ();
+    fn visit<L: LeafShape>(self) {
+        let f = self.frame;
+        trace_frame_shaped::<T, L, S>(f.store, f.camera, f.stop_depth, f.targets, f.frame)
+    }
+}
+
 /// Traces every pixel of `camera` with traversal `T`, filling the index target
-/// and the targets `targets` asks for.
+/// and the targets `targets` asks for, with the leaf shape it names.
 pub fn trace_frame_with<T: Traversal, S: NodeStore + ?Sized>(
+    store: &S,
+    camera: &Camera,
+    stop_depth: u32,
+    targets: Targets,
+    frame: &mut Frame,
+) {
+    let f = TraceFrame { store, camera, stop_depth, targets, frame };
+    targets.leaf.dispatch(TraceShaped::<T, S> { frame: f, traversal: std::marker::PhantomData })
+}
+
+/// [`trace_frame_with`] with the leaf shape `L` (`targets.leaf` is not read).
+pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
     store: &S,
     camera: &Camera,
     stop_depth: u32,
@@ -134,10 +167,10 @@ pub fn trace_frame_with<T: Traversal, S: NodeStore + ?Sized>(
             let y0 = ti as u32 * TILE_ROWS;
             if targets.cost {
                 let mut c = LaneCounters::default();
-                trace_tile::<T, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut c);
+                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut c);
                 c
             } else {
-                trace_tile::<T, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut NoCounters);
+                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut NoCounters);
                 LaneCounters::default()
             }
         })
@@ -173,7 +206,7 @@ impl<C: Counters> Counters for PixelCounters<'_, C> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn trace_tile<T: Traversal, S: NodeStore + ?Sized, C: Counters>(
+fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     camera: &Camera,
     stop_depth: u32,
@@ -196,7 +229,7 @@ fn trace_tile<T: Traversal, S: NodeStore + ?Sized, C: Counters>(
                 }
             }
             let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
-            let hits = T::trace(store, &rays, stop_depth, &mut pc);
+            let hits = T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut pc);
             for k in 0..8u32 {
                 if rays.valid & (1 << k) != 0 {
                     let (x, y) = (bx + (k & 3), by + (k >> 2));

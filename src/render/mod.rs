@@ -11,7 +11,7 @@ pub mod output;
 mod shade;
 
 pub use camera::{Camera, LOD_HYSTERESIS};
-pub use frame::{time_frames, trace_frame, trace_frame_with, Frame, Targets};
+pub use frame::{time_frames, trace_frame, trace_frame_shaped, trace_frame_with, Frame, Targets};
 pub use framing::{model_bounds, Bounds, DEFAULT_FOV};
 pub use output::{ImageFormat, OutputError};
 pub use shade::{pack, shade, unpack, Shading, View};

@@ -426,7 +426,10 @@ impl PageAssembler {
             attrs: Vec::with_capacity(ps as usize),
             waiting: 0,
         });
-        page.nodes.push(Descriptor { first_child: 0, ..desc });
+        // An inner node's first child is set when it arrives; a leaf's
+        // `first_child` holds its shape data.
+        let first_child = if desc.is_leaf() { desc.first_child } else { 0 };
+        page.nodes.push(Descriptor { first_child, ..desc });
         page.attrs.push(attrs);
         page.waiting += !desc.is_leaf() as u32;
         self.close_if_done(i / ps, done)
@@ -975,6 +978,7 @@ pub fn read(path: &Path) -> Result<Octree, SvoError> {
 mod tests {
     use super::*;
     use crate::octree::build_from_voxels;
+    use crate::traverse::leaf::Slab;
     use crate::util::morton::path_key;
     use crate::voxelize::Voxel;
 
@@ -984,6 +988,8 @@ mod tests {
                 key: path_key(i % 32, (i * 7) % 32, (i * 13) % 32, 5),
                 color: [i as u8, 2, 3],
                 normal: [0.0, 1.0, 0.0],
+                // Plane-leaf slabs on most leaves: the file carries them.
+                slab: (i % 3 != 0).then_some(Slab { lo: i as i16 - 400, hi: i as i16 }),
             })
             .collect();
         v.sort_by_key(|v| v.key);

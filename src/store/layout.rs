@@ -272,7 +272,10 @@ impl LevelSource for TreeLevels<'_> {
         // The layout asks for each node once, in file order.
         self.order.push(i);
         let mut desc = self.tree.nodes[i as usize];
-        desc.first_child = 0;
+        // A leaf's `first_child` is its shape data, kept.
+        if !desc.is_leaf() {
+            desc.first_child = 0;
+        }
         Ok(((desc, self.tree.attrs[i as usize]), None))
     }
 }

@@ -40,7 +40,8 @@ pub fn relayout(tree: &Octree, page_size: u32) -> Octree {
             link::NONE => Descriptor::default(),
             old => {
                 let n = tree.nodes[old as usize];
-                let first = if n.is_leaf() { 0 } else { new_index[n.first_child as usize] };
+                // A leaf's `first_child` is its shape data, kept.
+                let first = if n.is_leaf() { n.first_child } else { new_index[n.first_child as usize] };
                 Descriptor { first_child: first, ..n }
             }
         })

@@ -32,9 +32,11 @@
 //! subtraction is exact in [1, 2], instead of the fused plane·c − bias with its
 //! cancellation.
 
+use super::leaf::{half_of, LeafShape};
+use super::scalar::Segment;
 use super::{clip_root, Counters, Hit, RayPacket, Traversal};
 use crate::geom::RootCube;
-use crate::octree::NodeStore;
+use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
 
 /// The Laine–Karras traversal, applied to each lane of a packet in turn.
@@ -56,10 +58,25 @@ const UNIT_ROOT: RootCube = RootCube { min: Vec3::ONE, size: 1.0 };
 
 /// Traces one ray; the result follows [`super::scalar::trace_ray`]'s conventions
 /// except where the ray passes exactly between cells (see the module doc).
+#[inline]
+pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    trace_ray_shaped::<super::Cube, S, C>(store, origin, dir, stop_depth, counters)
+}
+
+/// [`trace_ray`] with leaves hit as shape `L`: the shape test is the other
+/// traversals' ([`LeafShape::hit`]) on the ray's segment as
+/// [`Segment::new`] gives it and the leaf's cell in that frame; a ray that
+/// misses a leaf's shape advances past the leaf as past an empty cell.
 // Per-axis loops index several arrays (p, coef, pos, tc) by the same axis.
 #[allow(clippy::needless_range_loop)]
 #[inline]
-pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
+pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     origin: Vec3,
     dir: Vec3,
@@ -77,8 +94,18 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     };
     let world = |s: f32| (s0 + s) * cube.size;
     counters.visit(1);
-    if stop_depth == 0 || store.node(0).is_leaf() {
+    if stop_depth == 0 {
         return Hit { node: 0, t: world(0.0) };
+    }
+    let root = store.node(0);
+    if root.is_leaf() {
+        if L::IS_CUBE {
+            return Hit { node: 0, t: world(0.0) };
+        }
+        return match shape_hit::<L>(&cube, origin, dir, &root, 0, ([1.0; 3], 1.0, 0)) {
+            Some(t) => Hit { node: 0, t },
+            None => Hit::MISS,
+        };
     }
     let entry = (o + dir * s0).to_array();
     let d = dir.to_array();
@@ -128,23 +155,40 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
                 }
                 let child = pd.child(slot);
                 counters.visit(1);
-                if S_MAX - scale >= stop_depth || store.node(child).is_leaf() {
+                let at_stop = S_MAX - scale >= stop_depth;
+                if at_stop && L::IS_CUBE {
                     return Hit { node: child, t: world(t_min) };
                 }
-                // PUSH
-                stack[scale as usize] = (parent, t_max);
-                parent = child;
-                scale -= 1;
-                scale_exp2 *= 0.5;
-                idx = 0;
-                for k in 0..3 {
-                    if t_at(k, pos[k] + scale_exp2) > t_min {
-                        idx |= 4 >> k;
-                        pos[k] += scale_exp2;
-                    }
+                let cd = store.node(child);
+                // At the stop depth only a leaf of the tree has a shape.
+                if at_stop && !cd.is_leaf() {
+                    return Hit { node: child, t: world(t_min) };
                 }
-                t_max = tv_max;
-                continue;
+                if cd.is_leaf() {
+                    if L::IS_CUBE {
+                        return Hit { node: child, t: world(t_min) };
+                    }
+                    let cell = (pos, scale_exp2, octant);
+                    if let Some(t) = shape_hit::<L>(&cube, origin, dir, &cd, S_MAX - scale, cell) {
+                        return Hit { node: child, t };
+                    }
+                    // Missed: on past the leaf as past an empty cell.
+                } else {
+                    // PUSH
+                    stack[scale as usize] = (parent, t_max);
+                    parent = child;
+                    scale -= 1;
+                    scale_exp2 *= 0.5;
+                    idx = 0;
+                    for k in 0..3 {
+                        if t_at(k, pos[k] + scale_exp2) > t_min {
+                            idx |= 4 >> k;
+                            pos[k] += scale_exp2;
+                        }
+                    }
+                    t_max = tv_max;
+                    continue;
+                }
             }
         }
         // ADVANCE: every axis whose exit plane comes first steps together.
@@ -186,16 +230,54 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     Hit::MISS
 }
 
+/// The shape test of a leaf at `depth` whose cell is, in the mirrored
+/// [1, 2]³ frame, the cube of edge `s` at corner `pos` (`octant`: the
+/// mirrored axes): the world distance of the hit, if any. The cell's centre
+/// and half edge in voxel space are exact (dyadic) and the segment is
+/// [`Segment::new`]'s, so the test is the other traversals'; the leaf's part
+/// of the segment is the segment clipped to the cell.
+#[inline(never)]
+fn shape_hit<L: LeafShape>(
+    cube: &RootCube,
+    origin: Vec3,
+    dir: Vec3,
+    leaf: &Descriptor,
+    depth: u32,
+    (pos, s, octant): ([f32; 3], f32, usize),
+) -> Option<f32> {
+    let seg = Segment::new(cube, origin, dir)?;
+    let half = half_of(depth);
+    let mut centre = [0.0f32; 3];
+    let (mut tin, mut tout) = (0.0f32, 1.0f32);
+    for k in 0..3 {
+        // The mirrored frame's centre, unmirrored, to voxel space (2u − 3).
+        let m = pos[k] + 0.5 * s;
+        let u = if octant & (4 >> k) != 0 { 3.0 - m } else { m };
+        centre[k] = 2.0 * u - 3.0;
+        if seg.d[k] != 0.0 {
+            let ta = (centre[k] - half - seg.a[k]) * seg.inv[k];
+            let tb = (centre[k] + half - seg.a[k]) * seg.inv[k];
+            tin = tin.max(ta.min(tb));
+            tout = tout.min(ta.max(tb));
+        }
+    }
+    // ESVO found the cell where rounding may put the segment just outside it.
+    if tin > tout {
+        tout = tin;
+    }
+    L::hit(leaf, centre, half, seg.a, seg.d, tin, tout).map(|t| seg.world_t(t))
+}
+
 impl Traversal for Esvo {
     const NAME: &'static str = "esvo";
 
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
+        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
     }
 }
 

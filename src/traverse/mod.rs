@@ -8,9 +8,11 @@
 //!
 //! Every traversal casts a packet of up to eight rays sharing an origin (a 4×2
 //! pixel block) and returns, per ray, the first node at the stop depth (or a leaf,
-//! or the deepest resident node) and the distance at which the ray enters it.
+//! or the deepest resident node) and the distance at which the ray enters it —
+//! or, with a [`leaf`] shape other than the cube, where it hits the leaf's shape.
 
 pub mod esvo;
+pub mod leaf;
 pub mod packet;
 pub mod packet_fast;
 pub mod reference;
@@ -22,6 +24,7 @@ pub(crate) mod testing;
 use crate::geom::RootCube;
 use crate::octree::NodeStore;
 use glam::Vec3;
+pub use leaf::{Cube, Leaf, LeafShape, LeafVisitor, Plane, Sphere};
 
 /// The result of casting one ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +32,7 @@ pub struct Hit {
     /// Index of the node hit, [`Hit::MISS_NODE`] for a miss.
     pub node: u32,
     /// Distance along the normalised ray from its origin to where it enters the
-    /// node; +∞ for a miss.
+    /// node (with a leaf shape: where it hits the shape); +∞ for a miss.
     pub t: f32,
 }
 
@@ -95,13 +98,26 @@ pub trait Traversal: Sync {
     /// The `--algo` name.
     const NAME: &'static str;
     /// Casts the rays of `rays` into `store`, stopping at `stop_depth`, writing
-    /// one [`Hit`] per lane (lanes not valid get [`Hit::MISS`]).
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    /// one [`Hit`] per lane (lanes not valid get [`Hit::MISS`]); leaves are
+    /// hit as shape `L` (nodes at the stop depth and stand-ins for
+    /// non-resident children as cubes).
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8];
+
+    /// [`Traversal::trace_shaped`] with cube leaves.
+    #[inline(always)]
+    fn trace<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        Self::trace_shaped::<Cube, S, C>(store, rays, stop_depth, counters)
+    }
 }
 
 /// The traversals `--algo` can name.
@@ -221,6 +237,16 @@ pub fn trace_one<T: Traversal, S: NodeStore + ?Sized>(
     dir: Vec3,
     stop_depth: u32,
 ) -> Hit {
+    trace_one_shaped::<T, Cube, S>(store, origin, dir, stop_depth)
+}
+
+/// [`trace_one`] with leaf shape `L`.
+pub fn trace_one_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+) -> Hit {
     let rays = RayPacket { origin, dirs: [dir; 8], valid: 1 };
-    T::trace(store, &rays, stop_depth, &mut NoCounters)[0]
+    T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut NoCounters)[0]
 }

@@ -24,6 +24,7 @@
 //! [`super::packet_fast`] shares the set-up, the stack and this loop (for packets
 //! whose rays move both ways along an axis).
 
+use super::leaf::{half_of, LeafShape};
 use super::scalar::{push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
@@ -183,12 +184,55 @@ impl Segments {
             out[k] = Hit { node, t: self.t0[k] + t[k] * self.len[k] };
         }
     }
+
+    /// The rays of `r` that hit the shape `L` of the leaf `leaf` (the node
+    /// `node` at `depth` with centre planes `centre`; at `stop_depth`, read
+    /// from `store`, and a cube unless a leaf of the tree) within [`tin`, `tout`],
+    /// recorded at the shape's hit; the scalar traversal's test, lane by lane
+    /// on the same bits. Returns the lanes recorded.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn record_shape<L: LeafShape, S: NodeStore + ?Sized>(
+        &self,
+        store: &S,
+        stop_depth: u32,
+        out: &mut [Hit; 8],
+        node: u32,
+        leaf: &Descriptor,
+        depth: u32,
+        centre: [f32; 3],
+        tin: f32x8,
+        tout: f32x8,
+        mut r: u8,
+    ) -> u8 {
+        // At the stop depth only a leaf of the tree has a shape.
+        let leaf = &if depth < stop_depth { *leaf } else { store.node(node) };
+        if !leaf.is_leaf() {
+            self.record(out, node, tin, r);
+            return r;
+        }
+        let (ti, to) = (lanes(tin), lanes(tout));
+        let [ax, ay, az] = self.a.map(lanes);
+        let [dx, dy, dz] = self.d.map(lanes);
+        let half = half_of(depth);
+        let mut hit = 0u8;
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let (a, d) = ([ax[k], ay[k], az[k]], [dx[k], dy[k], dz[k]]);
+            if let Some(t) = L::hit(leaf, centre, half, a, d, ti[k], to[k]) {
+                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                hit |= 1 << k;
+            }
+        }
+        hit
+    }
 }
 
 /// The traversal loop, from the packet's segments (the faster variant falls back
 /// to it for packets whose rays move both ways along an axis).
 #[inline(always)]
-pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
+pub(crate) fn trace_literal<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     stop_depth: u32,
@@ -216,8 +260,13 @@ pub(crate) fn trace_literal<S: NodeStore + ?Sized, C: Counters>(
         // read: it counts as a leaf.
         let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            seg.record(&mut out, node, tin, r);
-            s ^= r;
+            let done = if L::IS_CUBE || depth == STAND_IN {
+                seg.record(&mut out, node, tin, r);
+                r
+            } else {
+                seg.record_shape::<L, S>(store, stop_depth, &mut out, node, &tn, depth, planes, tin, tout, r)
+            };
+            s ^= done;
             if s == 0 {
                 break;
             }
@@ -287,7 +336,7 @@ impl Traversal for Packet {
     // Out of the tile loop, as `packet-fast`'s (see there): inlined, the
     // frame cost 1.2 % more instructions (492.1 M against 486.2 M).
     #[inline(never)]
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
@@ -296,7 +345,7 @@ impl Traversal for Packet {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        trace_literal(store, &Segments::new(store, rays), stop_depth, counters)
+        trace_literal::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
     }
 }
 

@@ -23,8 +23,9 @@
 //! Packets whose rays move both ways along an axis run the literal traversal.
 //! The equivalence tests hold it to the scalar traversal bit for bit.
 
+use super::leaf::LeafShape;
 use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
-use super::scalar::{push_back_to_front, sort_bits};
+use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
 use super::{Counters, Hit, RayPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
@@ -40,7 +41,7 @@ impl Traversal for PacketFast {
     // more instructions per frame (callgrind, d10.svo, 512x384: 424.9 M against
     // 414.2 M, the count before and with this attribute).
     #[inline(never)]
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
@@ -55,8 +56,8 @@ impl Traversal for PacketFast {
             return out;
         }
         match shared_order(&seg) {
-            Some(flip) => trace_shared(store, &seg, flip, stop_depth, counters, &mut out),
-            None => return trace_literal(store, &seg, stop_depth, counters),
+            Some(flip) => trace_shared::<L, S, C>(store, &seg, flip, stop_depth, counters, &mut out),
+            None => return trace_literal::<L, S, C>(store, &seg, stop_depth, counters),
         }
         out
     }
@@ -84,7 +85,7 @@ fn shared_order(seg: &Segments) -> Option<usize> {
 }
 
 #[inline(always)]
-fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
+fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     flip: usize,
@@ -111,8 +112,13 @@ fn trace_shared<S: NodeStore + ?Sized, C: Counters>(
         // read: it counts as a leaf.
         let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            seg.record(out, node, tin, r);
-            s ^= r;
+            let done = if L::IS_CUBE || depth == STAND_IN {
+                seg.record(out, node, tin, r);
+                r
+            } else {
+                seg.record_shape::<L, S>(store, stop_depth, out, node, &tn, depth, planes, tin, tout, r)
+            };
+            s ^= done;
             if s == 0 {
                 return;
             }

@@ -32,6 +32,7 @@
 //! A point on a splitting plane belongs to the child above it (the sign of +0 is
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
+use super::leaf::{half_of, LeafShape};
 use super::{clip_root, Counters, Hit, RayPacket, Traversal};
 use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
@@ -190,6 +191,19 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
+    trace_ray_shaped::<super::Cube, S, C>(store, origin, dir, stop_depth, counters)
+}
+
+/// [`trace_ray`] with leaves hit as shape `L`: a ray that misses a leaf's
+/// shape goes on to the next leaf.
+#[inline]
+pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
     if store.is_empty() {
         return Hit::MISS;
     }
@@ -210,7 +224,26 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
         // read: it counts as a leaf.
         let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            return Hit { node, t: seg.world_t(tin) };
+            if L::IS_CUBE || depth == STAND_IN {
+                return Hit { node, t: seg.world_t(tin) };
+            }
+            // At the stop depth only a leaf of the tree has a shape.
+            let tn = if depth < stop_depth { tn } else { store.node(node) };
+            if !tn.is_leaf() {
+                return Hit { node, t: seg.world_t(tin) };
+            }
+            // A leaf of the tree: its centre from its parent's planes.
+            let centre = match depth {
+                0 => [0.0; 3],
+                _ => {
+                    let up = depth as usize - 1;
+                    offset_planes(path[up], half_edge(up as u32), (depth_slot & 7) as usize)
+                }
+            };
+            match L::hit(&tn, centre, half_of(depth), seg.a, seg.d, tin, tout) {
+                Some(t) => return Hit { node, t: seg.world_t(t) },
+                None => continue,
+            }
         }
         if depth > 0 {
             let up = depth as usize - 1;
@@ -263,13 +296,13 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
 impl Traversal for Scalar {
     const NAME: &'static str = "scalar";
 
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
+        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
     }
 }
 

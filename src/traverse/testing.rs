@@ -48,6 +48,7 @@ fn voxel(x: u32, y: u32, z: u32, levels: u32, i: u32) -> Voxel {
         key: path_key(x, y, z, levels),
         color: [(i * 37) as u8, (i * 11) as u8, 200],
         normal: [0.0, 0.0, 1.0],
+        slab: None,
     }
 }
 
@@ -432,4 +433,190 @@ pub fn coherent(mut rays: RayPacket) -> RayPacket {
 
 pub fn random_root(rng: &mut Rng) -> RootCube {
     RootCube { min: Vec3::new(rng.f32() * 4.0 - 2.0, rng.f32(), -rng.f32()), size: 0.5 + 3.0 * rng.f32() }
+}
+
+/// Gives every leaf of `t` a random normal and plane-leaf slab of the hard
+/// kinds (as the voxelizer would store them): a plane through the centre, a
+/// slab thinner than a float step, thick slabs, planes through a cube corner
+/// or along a face, an axis-aligned plane, none (a cube).
+pub fn with_random_slabs(rng: &mut Rng, mut t: Octree) -> Octree {
+    use super::leaf::{Slab, FLAG_SLAB, SLAB_STEPS};
+    use crate::geom::{oct_decode, oct_encode};
+    let axes = [Vec3::X, Vec3::Y, Vec3::Z, Vec3::NEG_X, Vec3::NEG_Y, Vec3::NEG_Z];
+    for d in t.nodes.iter_mut().filter(|d| d.is_leaf()) {
+        let n = match rng.below(4) {
+            0 => axes[rng.below(6) as usize],
+            1 => Vec3::new(
+                [1.0, -1.0][rng.below(2) as usize],
+                [1.0, -1.0][rng.below(2) as usize],
+                [1.0, -1.0, 0.0][rng.below(3) as usize],
+            )
+            .normalize(),
+            _ => rng.dir(),
+        };
+        d.normal = oct_encode(n);
+        let m = oct_decode(d.normal);
+        // How far the cube reaches along the stored normal, in slab steps.
+        let reach = (m.abs().element_sum() * SLAB_STEPS) as i32;
+        let s = |v: i32| v.clamp(i16::MIN as i32, i16::MAX as i32) as i16;
+        let c = rng.below(2 * reach as u64 + 1) as i32 - reach;
+        let slab = match rng.below(8) {
+            0 => None,
+            1 => Some(Slab { lo: 0, hi: 0 }),
+            2 => Some(Slab { lo: s(c), hi: s(c) }),
+            3 => Some(Slab { lo: s(c), hi: s(c + 1) }),
+            4 => Some(Slab { lo: s(c - 3000), hi: s(c + 3000) }),
+            // Through a corner of the cube, touching it there.
+            5 => Some(Slab { lo: s(reach), hi: s(reach) }),
+            6 => Some(Slab { lo: s(-reach), hi: s(-reach + 1) }),
+            _ => Some(Slab { lo: s(c.min(0)), hi: s(c.max(0)) }),
+        };
+        (d.first_child, d.flags) = match slab {
+            Some(sl) => (sl.bits(), FLAG_SLAB),
+            None => (0, 0),
+        };
+    }
+    t
+}
+
+/// `T` and the scalar traversal agree lane for lane, bit for bit, with leaf
+/// shape `L`, and every lane visits as many nodes as its scalar ray.
+pub fn assert_same_shaped<T: Traversal, L: super::LeafShape>(
+    t: &(impl NodeStore + ?Sized),
+    rays: &RayPacket,
+    stop: u32,
+) {
+    let mut cs = LaneCounters::default();
+    let mut cp = LaneCounters::default();
+    let want = Scalar::trace_shaped::<L, _, _>(t, rays, stop, &mut cs);
+    let got = T::trace_shaped::<L, _, _>(t, rays, stop, &mut cp);
+    for k in 0..8 {
+        assert!(
+            want[k].node == got[k].node && want[k].t.to_bits() == got[k].t.to_bits(),
+            "{} ({} leaves): lane {k} of {rays:?} at stop {stop}: scalar {:?}, {:?}",
+            T::NAME,
+            L::NAME,
+            want[k],
+            got[k]
+        );
+    }
+    assert_eq!(cs.per_lane, cp.per_lane, "{} ({}): per-lane visits differ for {rays:?}", T::NAME, L::NAME);
+}
+
+/// An f64 brute-force check of shaped leaves: over every leaf of the tree,
+/// where a ray first meets the leaf's closed cube ∩ shape, with both grown
+/// and shrunk by `g` (world units). A traversal's hit must lie between the
+/// grown shapes' first meeting and the shrunk shapes' (within `tol` along
+/// the ray), and a miss is right only if no shrunk shape is met.
+pub struct ShapedReference {
+    /// Per leaf: node index, cube min and edge (world), descriptor.
+    leaves: Vec<(u32, glam::DVec3, f64, Descriptor)>,
+    root: RootCube,
+}
+
+/// Which shape [`ShapedReference`] checks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RefShape {
+    Plane,
+    Sphere,
+}
+
+impl ShapedReference {
+    pub fn new(t: &Octree) -> ShapedReference {
+        let cells = t.cells();
+        let root = t.root;
+        let leaves = t
+            .nodes
+            .iter()
+            .enumerate()
+            .filter(|(i, d)| d.is_leaf() && (*i == 0 || cells[*i].0 > 0))
+            .map(|(i, d)| {
+                let (depth, c) = cells[i];
+                let edge = root.size as f64 / (1u64 << depth) as f64;
+                let min =
+                    root.min.as_dvec3() + glam::DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64) * edge;
+                (i as u32, min, edge, *d)
+            })
+            .collect();
+        ShapedReference { leaves, root }
+    }
+
+    /// The first parameter t ≥ 0 at which the ray meets a leaf's cube ∩
+    /// shape grown by `g` (negative: shrunk), over all leaves.
+    pub fn first(&self, shape: RefShape, o: glam::DVec3, d: glam::DVec3, g: f64) -> f64 {
+        use super::leaf::{Slab, SLAB_STEPS, SPHERE_RADIUS};
+        let slack = self.root.size as f64 / 2.0 / (1u64 << 21) as f64;
+        let mut best = f64::INFINITY;
+        for &(_, min, edge, desc) in &self.leaves {
+            let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+            for k in 0..3 {
+                let (a, b) = (min[k] - g, min[k] + edge + g);
+                if a > b {
+                    lo = f64::INFINITY;
+                } else if d[k] == 0.0 {
+                    if o[k] < a || o[k] > b {
+                        lo = f64::INFINITY;
+                    }
+                } else {
+                    let (ta, tb) = ((a - o[k]) / d[k], (b - o[k]) / d[k]);
+                    lo = lo.max(ta.min(tb));
+                    hi = hi.min(ta.max(tb));
+                }
+            }
+            let c = min + glam::DVec3::splat(edge / 2.0);
+            let half = edge / 2.0;
+            match shape {
+                RefShape::Plane => {
+                    if let Some(Slab { lo: sl, hi: sh }) = Slab::of(&desc) {
+                        let n = crate::geom::oct_decode(desc.normal).as_dvec3();
+                        let u = half / SLAB_STEPS as f64;
+                        let (a, b) = (sl as f64 * u - slack - g, sh as f64 * u + slack + g);
+                        let (s0, sd) = (n.dot(o - c), n.dot(d));
+                        if a > b {
+                            lo = f64::INFINITY;
+                        } else if sd == 0.0 {
+                            if s0 < a || s0 > b {
+                                lo = f64::INFINITY;
+                            }
+                        } else {
+                            let (ta, tb) = ((a - s0) / sd, (b - s0) / sd);
+                            lo = lo.max(ta.min(tb));
+                            hi = hi.min(ta.max(tb));
+                        }
+                    }
+                }
+                RefShape::Sphere => {
+                    let r = half * SPHERE_RADIUS as f64 + g;
+                    let q = o - c;
+                    let (bb, cc, aa) = (q.dot(d), q.dot(q) - r * r, d.dot(d));
+                    let disc = bb * bb - aa * cc;
+                    if disc < 0.0 || r <= 0.0 {
+                        lo = f64::INFINITY;
+                    } else {
+                        let s = disc.sqrt();
+                        lo = lo.max((-bb - s) / aa);
+                        hi = hi.min((-bb + s) / aa);
+                    }
+                }
+            }
+            if lo <= hi {
+                best = best.min(lo);
+            }
+        }
+        best
+    }
+
+    /// Whether `hit` is a right answer for the ray (see the type's doc).
+    pub fn accepts(&self, shape: RefShape, o: Vec3, d: Vec3, hit: Hit) -> bool {
+        let (od, dd) = (o.as_dvec3(), d.as_dvec3());
+        let scale = self.root.size as f64 + (o - self.root.center()).length() as f64;
+        let g = 2e-6 * scale;
+        let tol = tolerance(&self.root, o, d);
+        let (early, late) = (self.first(shape, od, dd, g), self.first(shape, od, dd, -g));
+        if !hit.is_hit() {
+            return late.is_infinite();
+        }
+        let t = hit.t as f64;
+        early.is_finite() && t >= early - tol && t <= late + tol
+    }
 }

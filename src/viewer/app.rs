@@ -9,7 +9,7 @@ use crate::octree::NodeStore;
 use crate::render::{
     model_bounds, output, shade, trace_frame, Camera, Frame, Shading, Targets, View, DEFAULT_FOV,
 };
-use crate::traverse::Algo;
+use crate::traverse::{Algo, Leaf};
 use crate::util::stats;
 use glam::Vec3;
 use minifb::{InputCallback, Key, MouseButton, MouseMode, Window, WindowOptions};
@@ -36,6 +36,8 @@ pub struct Options {
     /// A fixed stop depth to start with (automatic LOD off).
     pub stop_depth: Option<u32>,
     pub algo: Option<Algo>,
+    /// What a ray hits in a leaf.
+    pub leaf: Leaf,
     pub script: Option<Vec<Command>>,
     /// A CSV file to log every frame to: one row per frame, written and
     /// flushed as the frame ends, so the log holds every frame drawn however
@@ -183,7 +185,11 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
         ctl.step(&held, dt, drag, h);
 
         // Depth is traced only when something reads it.
-        let targets = Targets { depth: ctl.auto_lod || ctl.view.needs_depth(), cost: ctl.view.needs_cost() };
+        let targets = Targets {
+            depth: ctl.auto_lod || ctl.view.needs_depth(),
+            cost: ctl.view.needs_cost(),
+            leaf: opts.leaf,
+        };
         let t_snapshot = Instant::now();
         let store = scene.snapshot();
         let camera = ctl.camera(w, h);

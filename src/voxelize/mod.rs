@@ -68,9 +68,10 @@ mod tribox;
 
 pub use tribox::{closest_bary, tri_box_overlap};
 
-use crate::geom::RootCube;
+use crate::geom::{oct_decode, oct_encode, RootCube};
 use crate::mesh::Mesh;
-use crate::util::morton::path_key;
+use crate::traverse::leaf::{Slab, SLAB_STEPS};
+use crate::util::morton::{path_key, path_key_coords};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -134,12 +135,13 @@ pub enum VoxelizeError {
 }
 
 /// One leaf voxel: its [`crate::util::morton::path_key`] at the tree's leaf depth,
-/// colour and normal.
+/// colour, normal, and the slab a plane leaf is hit on ([`leaf_slab`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Voxel {
     pub key: u64,
     pub color: [u8; 3],
     pub normal: [f32; 3],
+    pub slab: Option<Slab>,
 }
 
 /// The octree's root cube for `mesh` (thesis 3.1.2): the bounding cube, edge =
@@ -480,6 +482,7 @@ impl<E, F: FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>> Run<'_, F> {
         let mut out = std::mem::take(&mut self.out);
         out.clear();
         merge(&recs, &self.normals, &mut out);
+        add_slabs(&recs, grid, mesh, &mut out);
         drop(recs);
         let sent =
             if out.is_empty() { Ok(()) } else { (self.sink)(depth, cell, &out).map_err(ChunkError::Sink) };
@@ -526,6 +529,94 @@ impl<E, F: FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>> Run<'_, F> {
     }
 }
 
+/// The slab of a plane leaf (see [`crate::traverse::leaf`]) for every voxel of
+/// `out` (the merge of `recs`): the interval of n·(p − c) over the voxel's
+/// triangles clipped to its closed cube (grown by [`BOX_EPS`]), n the normal
+/// as it will be stored (its octahedral code decoded), c the cube's centre,
+/// rounded outwards to the slab's steps. None where no triangle meets the
+/// cube in more than that epsilon, or where the slab holds the whole cube
+/// (the cube is the same shape, and cheaper).
+fn add_slabs(recs: &[Rec], grid: &Grid, mesh: &Mesh, out: &mut [Voxel]) {
+    // Each voxel's records: consecutive runs of one key, in out's order.
+    let mut starts = Vec::with_capacity(out.len() + 1);
+    for (i, r) in recs.iter().enumerate() {
+        if i == 0 || recs[i - 1].key != r.key {
+            starts.push(i);
+        }
+    }
+    starts.push(recs.len());
+    debug_assert_eq!(starts.len(), out.len() + 1);
+    out.par_iter_mut().enumerate().for_each(|(v, voxel)| {
+        let tris = recs[starts[v]..starts[v + 1]].iter().map(|r| grid.triangle(mesh, r.tri as usize));
+        let cell = path_key_coords(voxel.key, grid.levels);
+        voxel.slab = leaf_slab(tris, cell, Vec3::from(voxel.normal));
+    });
+}
+
+/// The plane-leaf slab of the leaf at integer `cell` (grid units) holding
+/// triangles `tris`, along `normal` as stored (see [`add_slabs`]).
+pub fn leaf_slab(tris: impl Iterator<Item = [DVec3; 3]>, cell: [u32; 3], normal: Vec3) -> Option<Slab> {
+    let n = oct_decode(oct_encode(normal)).as_dvec3();
+    let lo_corner = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
+    let centre = lo_corner + DVec3::splat(0.5);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for tri in tris {
+        let (poly, len) = clip_to_cell(&tri, lo_corner);
+        for p in &poly[..len] {
+            let s = n.dot(*p - centre);
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+    }
+    if lo > hi {
+        return None;
+    }
+    // Grid units (edge 1) to steps of 1/SLAB_STEPS of the half edge.
+    let steps = 2.0 * SLAB_STEPS as f64;
+    let (qlo, qhi) = ((lo * steps).floor(), (hi * steps).ceil());
+    let reach = 0.5 * (n.x.abs() + n.y.abs() + n.z.abs()) * steps;
+    if qlo <= -reach && qhi >= reach {
+        return None;
+    }
+    let q = |v: f64| v.clamp(i16::MIN as f64, i16::MAX as f64) as i16;
+    Some(Slab { lo: q(qlo), hi: q(qhi) })
+}
+
+/// Triangle `tri` clipped to the closed unit cube at `corner` grown by
+/// [`BOX_EPS`] (Sutherland–Hodgman): the polygon's vertices and their count.
+fn clip_to_cell(tri: &[DVec3; 3], corner: DVec3) -> ([DVec3; 12], usize) {
+    let mut poly = [DVec3::ZERO; 12];
+    poly[..3].copy_from_slice(tri);
+    let mut len = 3;
+    let mut next = [DVec3::ZERO; 12];
+    for axis in 0..3 {
+        for (bound, keep_below) in [(corner[axis] - BOX_EPS, false), (corner[axis] + 1.0 + BOX_EPS, true)] {
+            let inside = |p: DVec3| if keep_below { p[axis] <= bound } else { p[axis] >= bound };
+            let mut m = 0;
+            for i in 0..len {
+                let (p, q) = (poly[i], poly[(i + 1) % len]);
+                if inside(p) {
+                    next[m] = p;
+                    m += 1;
+                }
+                if inside(p) != inside(q) {
+                    let f = (bound - p[axis]) / (q[axis] - p[axis]);
+                    let mut x = p + (q - p) * f;
+                    x[axis] = bound;
+                    next[m] = x;
+                    m += 1;
+                }
+            }
+            poly = next;
+            len = m;
+            if len == 0 {
+                return (poly, 0);
+            }
+        }
+    }
+    (poly, len)
+}
+
 /// Reduces records sorted by (key, tri) into voxels appended to `out`.
 fn merge(recs: &[Rec], normals: &[Vec3], out: &mut Vec<Voxel>) {
     out.reserve(recs.len() / 2);
@@ -558,7 +649,7 @@ fn merge(recs: &[Rec], normals: &[Vec3], out: &mut Vec<Voxel>) {
         } else {
             first.unwrap_or(Vec3::Z)
         };
-        out.push(Voxel { key, color, normal: normal.to_array() });
+        out.push(Voxel { key, color, normal: normal.to_array(), slab: None });
     }
 }
 
@@ -623,6 +714,39 @@ mod tests {
             }
             let joined: Vec<Voxel> = cut.into_iter().flat_map(|c| c.2).collect();
             assert_eq!(joined, whole, "{method:?}");
+        }
+    }
+
+    /// A plane leaf's slab holds the leaf's triangles clipped to its cube,
+    /// rounded outwards: a flat sheet gives a slab one step thick at its
+    /// offset, both sides of a thin sheet one slab, a triangle outside the
+    /// cube nothing, and a slab as thick as the cube the cube.
+    #[test]
+    fn leaf_slabs_hold_the_clipped_triangles() {
+        let sheet = |z: f64| {
+            let p = |x: f64, y: f64| DVec3::new(x, y, z);
+            [[p(-1.0, -1.0), p(3.0, -1.0), p(-1.0, 3.0)], [p(3.0, -1.0), p(3.0, 3.0), p(-1.0, 3.0)]]
+        };
+        let cell = [4, 5, 6];
+        let at = |z: f64| sheet(z).map(|t| t.map(|v| v + DVec3::new(4.0, 5.0, 6.0)));
+        let steps = 2.0 * SLAB_STEPS as f64;
+        let flat = leaf_slab(at(0.3).into_iter(), cell, Vec3::Z).unwrap();
+        assert_eq!((flat.lo, flat.hi), ((-0.2 * steps).floor() as i16, (-0.2 * steps).ceil() as i16));
+        let both = leaf_slab(at(0.2).into_iter().chain(at(0.7)), cell, Vec3::Z).unwrap();
+        assert_eq!((both.lo, both.hi), ((-0.3 * steps).floor() as i16, (0.2 * steps).ceil() as i16));
+        assert_eq!(leaf_slab(at(1.5).into_iter(), cell, Vec3::Z), None, "outside the cube");
+        assert_eq!(leaf_slab(at(0.0).into_iter().chain(at(1.0)), cell, Vec3::Z), None, "the whole cube");
+        // A tilted triangle: every vertex of its clipped polygon lies in the slab.
+        let tri = [DVec3::new(3.2, 4.1, 5.0), DVec3::new(5.9, 5.3, 7.4), DVec3::new(4.4, 6.8, 6.1)];
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let slab = leaf_slab([tri].into_iter(), cell, n).unwrap();
+        let m = oct_decode(oct_encode(n)).as_dvec3();
+        let (poly, len) = clip_to_cell(&tri, DVec3::new(4.0, 5.0, 6.0));
+        assert!(len >= 3);
+        for p in &poly[..len] {
+            let s = m.dot(*p - DVec3::new(4.5, 5.5, 6.5)) * steps;
+            assert!(slab.lo as f64 <= s && s <= slab.hi as f64, "{s} outside {slab:?}");
+            assert!((0..3).all(|k| p[k] >= 4.0 + k as f64 - 1e-5 && p[k] <= 5.0 + k as f64 + 1e-5));
         }
     }
 

@@ -1,0 +1,566 @@
+//! Leaf shapes (issue 11): what a ray hits inside a leaf's cube.
+//!
+//! Every traversal finds, front to back, the leaves whose cubes a ray crosses;
+//! a [`LeafShape`] then decides whether and where the ray hits the leaf within
+//! its part of the cube, the segment parameters [t_in, t_out]. A ray that
+//! crosses a leaf's cube but misses its shape there goes on to the next leaf.
+//! The shape is a compile-time parameter of every traversal, like
+//! [`super::Counters`]: [`Cube`]'s test is "hit at t_in", and the traversals
+//! skip the call altogether for it ([`LeafShape::IS_CUBE`]), so cube leaves
+//! cost what they cost before there were shapes.
+//!
+//! * [`Cube`]: the leaf's cube, hit where the ray enters it.
+//! * [`Plane`]: the surface's own plane in the leaf, a slab along the leaf's
+//!   stored normal (the idea of ESVO's contours, Laine & Karras 2010). The
+//!   voxelizer stores, in the leaf's otherwise unused `first_child` bytes, the
+//!   interval [lo, hi] of n·(p − c) over the leaf's triangles clipped to the
+//!   closed cube (n the normal as stored, c the cube's centre), rounded
+//!   outwards ([`Slab`]). The slab so holds every point of the surface inside
+//!   the cube, whatever its curvature and whether the leaf holds one side of a
+//!   sheet or both: a closed surface stays closed (a ray leaving it crosses it
+//!   at a point of some leaf's slab), and where the surface is flat the slab
+//!   is the plane to 1/32768 of the leaf. A leaf without a slab (no triangle
+//!   area inside it, a slab as thick as the cube, a file written before
+//!   shapes, or a node at the stop depth) is a cube.
+//! * [`Sphere`]: the thesis's future-work idea (section 6.1.2) for a less
+//!   blocky look: the ball of radius [`SPHERE_RADIUS`] × half the edge around
+//!   the leaf's centre, within the cube. √2 (half the face diagonal) is the
+//!   smallest radius whose balls cover the mid-plane of a layer of
+//!   face-adjacent leaves entirely, so no ray crosses such a wall between
+//!   them; 1 (half the edge) leaves a gap at every corner, √3 is the cube.
+//!
+//! The one function per shape, [`LeafShape::hit`], takes the ray's segment in
+//! voxel space ([−1, 1]³ root) as the scalar traversal holds it, the leaf's
+//! centre (exact dyadic planes) and half edge, and returns a segment parameter
+//! in [t_in, t_out]. The packet traversals call it lane by lane with the same
+//! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
+//! segment and the leaf's cell from its own frame.
+
+use crate::geom::oct_decode;
+use crate::octree::Descriptor;
+
+/// The shapes `--leaf` can name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Leaf {
+    #[default]
+    Cube,
+    Sphere,
+    Plane,
+}
+
+impl Leaf {
+    pub const ALL: &'static [Leaf] = &[Leaf::Cube, Leaf::Sphere, Leaf::Plane];
+    pub fn name(self) -> &'static str {
+        match self {
+            Leaf::Cube => Cube::NAME,
+            Leaf::Sphere => Sphere::NAME,
+            Leaf::Plane => Plane::NAME,
+        }
+    }
+    pub fn from_name(name: &str) -> Option<Leaf> {
+        Self::ALL.iter().copied().find(|l| l.name() == name)
+    }
+    /// Calls `v` with the shape type this value names, so that frame loops
+    /// are monomorphised once per shape (as [`super::Algo::dispatch`] does per
+    /// traversal).
+    pub fn dispatch<V: LeafVisitor>(self, v: V) -> V::Output {
+        match self {
+            Leaf::Cube => v.visit::<Cube>(),
+            Leaf::Sphere => v.visit::<Sphere>(),
+            Leaf::Plane => v.visit::<Plane>(),
+        }
+    }
+}
+
+/// A computation generic over the leaf shape, run by [`Leaf::dispatch`].
+pub trait LeafVisitor {
+    type Output;
+    fn visit<L: LeafShape>(self) -> Self::Output;
+}
+
+/// A leaf shape (see the module doc).
+pub trait LeafShape: Send + Sync + 'static {
+    /// The `--leaf` name.
+    const NAME: &'static str;
+    /// The cube: traversals record t_in without calling [`LeafShape::hit`].
+    const IS_CUBE: bool = false;
+    /// Where the segment a + t·d, t ∈ [`tin`, `tout`], first meets the shape
+    /// of the leaf `leaf` whose cube has centre `centre` and half edge `half`
+    /// (voxel space), as a parameter in [`tin`, `tout`]; `None` if it misses.
+    fn hit(
+        leaf: &Descriptor,
+        centre: [f32; 3],
+        half: f32,
+        a: [f32; 3],
+        d: [f32; 3],
+        tin: f32,
+        tout: f32,
+    ) -> Option<f32>;
+}
+
+/// The cube: hit where the ray enters it.
+pub struct Cube;
+impl LeafShape for Cube {
+    const NAME: &'static str = "cube";
+    const IS_CUBE: bool = true;
+    #[inline(always)]
+    fn hit(_: &Descriptor, _: [f32; 3], _: f32, _: [f32; 3], _: [f32; 3], tin: f32, _: f32) -> Option<f32> {
+        Some(tin)
+    }
+}
+
+/// Half the edge of a node at `depth` in voxel space, 2^−depth (exact).
+#[inline(always)]
+pub(crate) fn half_of(depth: u32) -> f32 {
+    f32::from_bits((127 - depth) << 23)
+}
+
+/// `Descriptor::flags` bit: the leaf's `first_child` bytes hold a [`Slab`].
+pub const FLAG_SLAB: u8 = 1;
+
+/// Slab bounds are in units of 1/[`SLAB_STEPS`] of the leaf's half edge
+/// (|n·(p − c)| ≤ √3 half edges, so ±28,378 of i16's ±32,767).
+pub const SLAB_STEPS: f32 = 16384.0;
+
+/// A plane leaf's slab: the points p of the cube with lo ≤ n·(p − c)/u ≤ hi,
+/// n the leaf's stored normal, c its centre, u = half edge / [`SLAB_STEPS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slab {
+    pub lo: i16,
+    pub hi: i16,
+}
+
+impl Slab {
+    /// The slab a leaf descriptor holds, if any.
+    #[inline(always)]
+    pub fn of(leaf: &Descriptor) -> Option<Slab> {
+        (leaf.flags & FLAG_SLAB != 0)
+            .then(|| Slab { lo: leaf.first_child as u16 as i16, hi: (leaf.first_child >> 16) as u16 as i16 })
+    }
+    /// `first_child` bits holding this slab.
+    pub fn bits(self) -> u32 {
+        self.lo as u16 as u32 | (self.hi as u16 as u32) << 16
+    }
+}
+
+/// Bytes of a leaf's descriptor a slab uses (its `first_child` and `flags`,
+/// free in a leaf: a slab adds nothing to a node's 12 bytes).
+pub const SLAB_BYTES: u64 = 5;
+
+/// How far (voxel space) the slab test widens a slab for the rounding of
+/// the points it evaluates: a few ulps of coordinates in [−1, 1].
+const SLAB_SLACK: f32 = 1.0 / (1u32 << 21) as f32;
+
+/// The plane (slab) leaf.
+pub struct Plane;
+impl LeafShape for Plane {
+    const NAME: &'static str = "plane";
+    #[inline]
+    fn hit(
+        leaf: &Descriptor,
+        c: [f32; 3],
+        half: f32,
+        a: [f32; 3],
+        d: [f32; 3],
+        tin: f32,
+        tout: f32,
+    ) -> Option<f32> {
+        let Some(slab) = Slab::of(leaf) else {
+            return Some(tin);
+        };
+        let n = oct_decode(leaf.normal).to_array();
+        let unit = half * (1.0 / SLAB_STEPS);
+        let lo = slab.lo as f32 * unit - SLAB_SLACK;
+        let hi = slab.hi as f32 * unit + SLAB_SLACK;
+        // n·(p − c) at both ends: linear in t, so whether the segment meets
+        // the slab is decided from the two values, without dividing (a slab
+        // thinner than a float step is still met by every segment crossing it).
+        let along = |t: f32| {
+            let p = [a[0] + t * d[0] - c[0], a[1] + t * d[1] - c[1], a[2] + t * d[2] - c[2]];
+            n[0] * p[0] + n[1] * p[1] + n[2] * p[2]
+        };
+        let (s_in, s_out) = (along(tin), along(tout));
+        if s_in >= lo && s_in <= hi {
+            return Some(tin);
+        }
+        let bound = if s_in > hi { hi } else { lo };
+        if (s_in > hi && s_out > hi) || (s_in < lo && s_out < lo) {
+            return None;
+        }
+        // s_in and s_out lie on both sides of `bound` (or s_out on it), so the
+        // quotient is in [0, 1] up to rounding.
+        let f = ((bound - s_in) / (s_out - s_in)).clamp(0.0, 1.0);
+        Some((tin + (tout - tin) * f).min(tout))
+    }
+}
+
+/// The sphere's radius in half edges (see the module doc): √2.
+pub const SPHERE_RADIUS: f32 = std::f32::consts::SQRT_2;
+
+/// The sphere leaf.
+pub struct Sphere;
+impl LeafShape for Sphere {
+    const NAME: &'static str = "sphere";
+    #[inline]
+    fn hit(
+        _: &Descriptor,
+        c: [f32; 3],
+        half: f32,
+        a: [f32; 3],
+        d: [f32; 3],
+        tin: f32,
+        tout: f32,
+    ) -> Option<f32> {
+        let r = half * SPHERE_RADIUS;
+        // From the entry point, so that the quadratic's constant term is small.
+        let q = [a[0] + tin * d[0] - c[0], a[1] + tin * d[1] - c[1], a[2] + tin * d[2] - c[2]];
+        let qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - r * r;
+        if qq <= 0.0 {
+            return Some(tin);
+        }
+        let b = q[0] * d[0] + q[1] * d[1] + q[2] * d[2];
+        if b >= 0.0 {
+            return None;
+        }
+        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let disc = b * b - dd * qq;
+        if disc < 0.0 {
+            return None;
+        }
+        // The nearer root C / (−B + √disc), without cancellation.
+        let u = qq / (disc.sqrt() - b);
+        let t = tin + u;
+        (t <= tout).then_some(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::oct_encode;
+    use glam::Vec3;
+
+    fn leaf(normal: Vec3, slab: Option<Slab>) -> Descriptor {
+        Descriptor {
+            first_child: slab.map_or(0, Slab::bits),
+            child_mask: 0,
+            flags: if slab.is_some() { FLAG_SLAB } else { 0 },
+            normal: oct_encode(normal),
+        }
+    }
+
+    #[test]
+    fn slabs_round_trip_through_the_descriptor() {
+        for (lo, hi) in [(0i16, 0i16), (-28378, 28378), (-1, 5), (i16::MIN, i16::MAX), (100, 101)] {
+            let d = leaf(Vec3::Z, Some(Slab { lo, hi }));
+            assert_eq!(Slab::of(&d), Some(Slab { lo, hi }));
+        }
+        assert_eq!(Slab::of(&leaf(Vec3::Z, None)), None);
+        assert_eq!(Slab::of(&Descriptor::default()), None, "a zeroed leaf is a cube");
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for &l in Leaf::ALL {
+            assert_eq!(Leaf::from_name(l.name()), Some(l));
+        }
+        assert_eq!(Leaf::from_name("torus"), None);
+    }
+
+    /// The cube [−1, 1]³ (one leaf at depth 0), a segment along +x through it.
+    #[test]
+    fn a_plane_across_the_cube_is_hit_where_the_segment_crosses_it() {
+        // The plane x = 0.25 (n = +x, offset 0.25 half edges).
+        let s = (0.25 * SLAB_STEPS) as i16;
+        let d = leaf(Vec3::X, Some(Slab { lo: s, hi: s }));
+        let t = Plane::hit(&d, [0.0; 3], 1.0, [-1.0, 0.1, 0.2], [2.0, 0.0, 0.0], 0.0, 1.0).unwrap();
+        assert!((t - 0.625).abs() < 1e-5, "{t}");
+        // From the other side.
+        let t = Plane::hit(&d, [0.0; 3], 1.0, [1.0, 0.1, 0.2], [-2.0, 0.0, 0.0], 0.0, 1.0).unwrap();
+        assert!((t - 0.375).abs() < 1e-5, "{t}");
+        // Parallel to it, off it: a miss; in it: a hit at entry.
+        assert_eq!(Plane::hit(&d, [0.0; 3], 1.0, [-1.0, -1.0, 0.0], [0.0, 2.0, 0.0], 0.0, 1.0), None);
+        assert_eq!(Plane::hit(&d, [0.0; 3], 1.0, [0.25, -1.0, 0.0], [0.0, 2.0, 0.0], 0.0, 1.0), Some(0.0));
+        // Its part of the segment stops short of the plane: a miss.
+        assert_eq!(Plane::hit(&d, [0.0; 3], 1.0, [-1.0, 0.1, 0.2], [2.0, 0.0, 0.0], 0.0, 0.6), None);
+        // Without a slab the leaf is a cube.
+        let cube = leaf(Vec3::X, None);
+        assert_eq!(Plane::hit(&cube, [0.0; 3], 1.0, [-1.0, 0.1, 0.2], [2.0, 0.0, 0.0], 0.3, 1.0), Some(0.3));
+    }
+
+    #[test]
+    fn the_sphere_is_hit_on_its_surface_and_missed_at_the_corners() {
+        let d = Descriptor::default();
+        // Along the x axis: the ball's surface at x = −√2 is outside the cube,
+        // so the ray enters at the cube's face.
+        assert_eq!(Sphere::hit(&d, [0.0; 3], 1.0, [-1.0, 0.0, 0.0], [2.0, 0.0, 0.0], 0.0, 1.0), Some(0.0));
+        // Along an edge of the cube (y = z = 1): distance √2 from the centre,
+        // touching the ball at the edge's middle.
+        let t = Sphere::hit(&d, [0.0; 3], 1.0, [-1.0, 0.999, 0.999], [2.0, 0.0, 0.0], 0.0, 1.0).unwrap();
+        assert!((t - 0.5).abs() < 0.05, "{t}");
+        // Near a corner, off the diagonal: a miss.
+        // Every line along an axis meets the ball inside the cube (its
+        // mid-plane square is covered); only rays near a corner miss.
+        assert_eq!(Sphere::hit(&d, [0.0; 3], 1.0, [-1.0, 0.9, 0.9], [0.0, 0.2, 0.2], 0.0, 0.5), None);
+        assert!(Sphere::hit(&d, [0.0; 3], 1.0, [-0.9, 0.9, 1.0], [0.0, 0.0, -2.0], 0.0, 1.0).is_some());
+        assert_eq!(Sphere::hit(&d, [0.0; 3], 1.0, [-0.5, 0.5, 1.0], [0.0, 0.0, -2.0], 0.0, 1.0), Some(0.0));
+        // Entering the ball inside the cube: at distance √2 from the centre.
+        let t = Sphere::hit(&d, [0.0; 3], 1.0, [-1.0, 0.0, 1.0], [2.0, 0.0, -2.0], 0.0, 1.0).unwrap();
+        let p = Vec3::new(-1.0 + 2.0 * t, 0.0, 1.0 - 2.0 * t);
+        assert!((p.length() - SPHERE_RADIUS).abs() < 1e-5, "{t} {p}");
+    }
+
+    use crate::geom::{unit, RootCube};
+    use crate::traverse::esvo::Esvo;
+    use crate::traverse::packet::Packet;
+    use crate::traverse::packet_fast::PacketFast;
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::*;
+    use crate::traverse::{trace_one_shaped, RayPacket, Traversal};
+
+    fn slab_tree(rng: &mut Rng, root: RootCube, levels: u32) -> crate::octree::Octree {
+        let (blocks, block) = (4 + rng.below(10) as usize, 1 + rng.below(3) as u32);
+        let t = random_tree(rng, root, levels, blocks, block);
+        with_random_slabs(rng, t)
+    }
+
+    fn check_reference<T: Traversal, L: LeafShape>(
+        t: &crate::octree::Octree,
+        shape: RefShape,
+        rays: &[(Vec3, Vec3)],
+        what: &str,
+    ) {
+        let reference = ShapedReference::new(t);
+        let mut hits = 0;
+        for &(o, d) in rays {
+            let h = trace_one_shaped::<T, L, _>(t, o, d, t.levels);
+            hits += h.is_hit() as usize;
+            assert!(
+                reference.accepts(shape, o, d, h),
+                "{what}, {} {} leaves: ray {o} {d} gave {h:?}; the f64 shapes are first met between {} and {}",
+                T::NAME,
+                L::NAME,
+                reference.first(shape, o.as_dvec3(), d.as_dvec3(), 1e-6),
+                reference.first(shape, o.as_dvec3(), d.as_dvec3(), -1e-6)
+            );
+        }
+        assert!(hits > 0, "{what}: none of {} rays hit", rays.len());
+    }
+
+    /// Plane and sphere leaves against the f64 brute force over every leaf,
+    /// on random rays and the hard cases (axis-parallel with signed zeros, in
+    /// splitting planes, through lattice edges and corners, origins inside),
+    /// on slabs of the hard kinds (through a corner, along a face, thinner
+    /// than a float step): each traversal's hit lies where the exact shapes
+    /// are first met, and a ray crossing a leaf's cube but missing its shape
+    /// goes on to the next leaf.
+    #[test]
+    fn shaped_leaves_agree_with_an_f64_brute_force() {
+        let mut rng = Rng(21);
+        for i in 0..24 {
+            let levels = 2 + (i % 4) as u32;
+            let root = random_root(&mut rng);
+            let t = slab_tree(&mut rng, root, levels);
+            let mut rays = random_rays(&mut rng, &root, 1500);
+            rays.extend(hard_rays(&mut rng, &root, levels, 1500));
+            let what = format!("tree {i}, {levels} levels");
+            check_reference::<Scalar, Plane>(&t, RefShape::Plane, &rays, &what);
+            check_reference::<Scalar, Sphere>(&t, RefShape::Sphere, &rays, &what);
+            check_reference::<Esvo, Plane>(&t, RefShape::Plane, &rays[..1000], &what);
+            check_reference::<Esvo, Sphere>(&t, RefShape::Sphere, &rays[..1000], &what);
+        }
+    }
+
+    /// Packets with every shape: bit for bit the scalar traversal's, on
+    /// trees with slabs of the hard kinds, partly resident trees and shallow
+    /// leaves (mangled), with stop depths, on both packet-fast paths.
+    #[test]
+    fn packets_with_shaped_leaves_match_scalar() {
+        let mut rng = Rng(22);
+        for i in 0..300 {
+            let levels = 1 + (i % 7) as u32;
+            let root = random_root(&mut rng);
+            let mut p = mangled_tree(&mut rng, root, levels);
+            p.tree = with_random_slabs(&mut rng, p.tree);
+            for _ in 0..16 {
+                let rays = hard_packet(&mut rng, &root, levels);
+                let stop = if rng.below(4) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                for rays in [rays, coherent(rays)] {
+                    assert_same_shaped::<Packet, Plane>(&p, &rays, stop);
+                    assert_same_shaped::<PacketFast, Plane>(&p, &rays, stop);
+                    assert_same_shaped::<Packet, Sphere>(&p, &rays, stop);
+                    assert_same_shaped::<PacketFast, Sphere>(&p, &rays, stop);
+                    assert_same_shaped::<Packet, Cube>(&p, &rays, stop);
+                    assert_same_shaped::<PacketFast, Cube>(&p, &rays, stop);
+                }
+            }
+        }
+    }
+
+    /// Cube leaves are today's leaves: the shaped entry point with `Cube` is
+    /// the unshaped one, bit for bit, in every traversal.
+    #[test]
+    fn cube_leaves_are_the_unshaped_traversal() {
+        let mut rng = Rng(23);
+        for _ in 0..50 {
+            let root = random_root(&mut rng);
+            let t = slab_tree(&mut rng, root, 4);
+            for _ in 0..20 {
+                let rays = hard_packet(&mut rng, &root, 4);
+                for (a, b) in [
+                    (
+                        Scalar::trace(&t, &rays, 4, &mut NoC),
+                        Scalar::trace_shaped::<Cube, _, _>(&t, &rays, 4, &mut NoC),
+                    ),
+                    (
+                        Esvo::trace(&t, &rays, 4, &mut NoC),
+                        Esvo::trace_shaped::<Cube, _, _>(&t, &rays, 4, &mut NoC),
+                    ),
+                    (Scalar::trace(&t, &rays, 4, &mut NoC), PacketFast::trace(&t, &rays, 4, &mut NoC)),
+                ] {
+                    for k in 0..8 {
+                        assert!(a[k].node == b[k].node && a[k].t.to_bits() == b[k].t.to_bits());
+                    }
+                }
+            }
+        }
+    }
+
+    use crate::traverse::NoCounters as NoC;
+
+    /// One leaf at the far corner of a deep tree, its plane tilted: rays
+    /// grazing the plane, lying in it, and crossing it exactly on the
+    /// cube's faces, edges and corners, at 21 levels and with roots far from
+    /// the origin. Every traversal hits where the f64 plane is, or misses
+    /// where the f64 brute force says the ray does not meet the slab.
+    #[test]
+    fn deep_and_far_plane_leaves_are_hit_on_their_plane() {
+        let mut rng = Rng(24);
+        for &(levels, min, size) in &[
+            (21u32, -3.0f32, 6.0f32),
+            (16, 0.0, 1.0),
+            (10, 1.0e6, 1.0e3),
+            (8, -3.0e7, 1.0e4),
+            (12, 1e-20, 1e-18),
+        ] {
+            let root = RootCube { min: Vec3::splat(min), size };
+            let n = 1u32 << levels;
+            // A 3×3×1 sheet of leaves around one cell, their planes shared.
+            let c0 = [n / 3, n / 2, n / 5];
+            let mut coords = Vec::new();
+            for dx in 0..3 {
+                for dy in 0..3 {
+                    coords.push([c0[0] + dx, c0[1] + dy, c0[2]]);
+                }
+            }
+            let mut t = tree_from_coords(root, levels, &coords);
+            let normal = Vec3::new(0.05, -0.02, 1.0).normalize();
+            for (slab, what) in [
+                (Slab { lo: 0, hi: 0 }, "a plane through the centres"),
+                (Slab { lo: 1000, hi: 1000 }, "a plane off the centres"),
+                (Slab { lo: -3, hi: -3 }, "a slab thinner than a float step"),
+            ] {
+                for d in t.nodes.iter_mut().filter(|d| d.is_leaf()) {
+                    d.normal = oct_encode(normal);
+                    d.first_child = slab.bits();
+                    d.flags = FLAG_SLAB;
+                }
+                let leaf = size / n as f32;
+                let m = oct_decode(oct_encode(normal));
+                let centre =
+                    grid_point(&root, levels, [c0[0] as f32 + 1.5, c0[1] as f32 + 1.5, c0[2] as f32 + 0.5]);
+                let mut rays = Vec::new();
+                for _ in 0..4000 {
+                    let (o, d) = match rng.below(6) {
+                        // From above and below, aimed at lattice points of the
+                        // sheet (cube corners and edges) and at random points.
+                        0 | 1 => {
+                            let mut c = [c0[0] as f32, c0[1] as f32, c0[2] as f32 + 0.5];
+                            c[0] += rng.below(4) as f32;
+                            c[1] += if rng.below(2) == 0 { rng.below(4) as f32 } else { rng.f32() * 3.0 };
+                            let target = grid_point(&root, levels, c);
+                            let o = target + rng.dir() * leaf * (2.0 + 10.0 * rng.f32());
+                            (o, unit(target - o))
+                        }
+                        // Grazing the plane: nearly in it.
+                        2 => {
+                            let along = m.cross(rng.dir()).normalize();
+                            let tilt = m * [1e-3f32, 1e-5, 0.0, -1e-4][rng.below(4) as usize];
+                            let o = centre - along * leaf * 2.0 + m * (rng.f32() - 0.5) * leaf * 0.01;
+                            (o, (along + tilt).normalize())
+                        }
+                        // Along the sheet's cube faces and edges, axis-parallel.
+                        3 => {
+                            let c = [
+                                c0[0] as f32 - 1.0,
+                                (c0[1] + rng.below(4) as u32) as f32,
+                                c0[2] as f32 + rng.f32(),
+                            ];
+                            (grid_point(&root, levels, c), Vec3::X)
+                        }
+                        // Straight down through the sheet's corners.
+                        4 => {
+                            let c = [
+                                (c0[0] + rng.below(4) as u32) as f32,
+                                (c0[1] + rng.below(4) as u32) as f32,
+                                c0[2] as f32 + 3.0,
+                            ];
+                            (grid_point(&root, levels, c), Vec3::new(0.0, -0.0, -1.0))
+                        }
+                        _ => (centre + rng.dir() * leaf * 5.0, rng.dir()),
+                    };
+                    if d.is_finite() {
+                        rays.push((o, d));
+                    }
+                }
+                let what = format!("{levels} levels, root at {min} size {size}: {what}");
+                let reference = ShapedReference::new(&t);
+                let mut hits = 0;
+                for &(o, d) in &rays {
+                    for h in [
+                        trace_one_shaped::<Scalar, Plane, _>(&t, o, d, levels),
+                        trace_one_shaped::<Esvo, Plane, _>(&t, o, d, levels),
+                    ] {
+                        hits += h.is_hit() as usize;
+                        assert!(reference.accepts(RefShape::Plane, o, d, h), "{what}: {o} {d} gave {h:?}");
+                    }
+                    let rays8 = RayPacket { origin: o, dirs: [d; 8], valid: 1 };
+                    assert_same_shaped::<Packet, Plane>(&t, &rays8, levels);
+                    assert_same_shaped::<PacketFast, Plane>(&t, &rays8, levels);
+                }
+                assert!(hits > rays.len() / 8, "{what}: only {hits} hits");
+            }
+        }
+    }
+
+    /// Rays lying exactly in a plane leaf's plane (an axis-aligned one, so
+    /// that the ray is exactly in it in f32) hit it where they enter its
+    /// cube; parallel rays beside it miss.
+    #[test]
+    fn rays_in_the_plane_hit_at_the_cube_and_rays_beside_it_miss() {
+        let root = RootCube { min: Vec3::ZERO, size: 8.0 };
+        let mut t = tree_from_coords(root, 3, &[[3, 3, 3], [4, 3, 3]]);
+        for d in t.nodes.iter_mut().filter(|d| d.is_leaf()) {
+            d.normal = oct_encode(Vec3::Z);
+            d.first_child = Slab { lo: 0, hi: 0 }.bits();
+            d.flags = FLAG_SLAB;
+        }
+        // The plane z = 3.5, from the side along +x.
+        let inside = trace_one_shaped::<Scalar, Plane, _>(&t, Vec3::new(0.0, 3.5, 3.5), Vec3::X, 3);
+        assert!(inside.is_hit() && inside.t == 3.0, "{inside:?}");
+        for z in [3.25f32, 3.75, 3.0, 4.0] {
+            for h in [
+                trace_one_shaped::<Scalar, Plane, _>(&t, Vec3::new(0.0, 3.5, z), Vec3::X, 3),
+                trace_one_shaped::<Esvo, Plane, _>(&t, Vec3::new(0.0, 3.5, z), Vec3::X, 3),
+            ] {
+                assert!(!h.is_hit(), "z = {z}: {h:?}");
+            }
+            // Cubes are hit there (inside the cubes' closed z range).
+            let cube = trace_one_shaped::<Scalar, Cube, _>(&t, Vec3::new(0.0, 3.5, z), Vec3::X, 3);
+            assert_eq!(cube.is_hit(), z < 4.0, "z = {z}");
+        }
+        // From above: on the plane, at z = 3.5.
+        let down = trace_one_shaped::<Scalar, Plane, _>(&t, Vec3::new(3.5, 3.5, 9.0), Vec3::NEG_Z, 3);
+        assert!(down.is_hit() && (down.t - 5.5).abs() < 1e-5, "{down:?}");
+    }
+}
