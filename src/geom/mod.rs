@@ -164,6 +164,18 @@ pub fn oct_decode(code: u16) -> Vec3 {
     Vec3::new(x, y, z).normalize()
 }
 
+/// The direction of an octahedral code before [`oct_decode`] normalises it:
+/// the point of the octahedron |x| + |y| + |z| = 1. Plane leaves measure
+/// their slabs along it, so that their test needs no square root.
+#[inline(always)]
+pub fn oct_decode_l1(code: u16) -> Vec3 {
+    let from = |q: u16| ((q as u8 as i8) as f32 * (1.0 / 127.0)).max(-1.0);
+    let (u, v) = (from(code >> 8), from(code & 0xff));
+    let z = 1.0 - u.abs() - v.abs();
+    let (x, y) = if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
+    Vec3::new(x, y, z)
+}
+
 /// ±1 with +1 for zero, as the octahedral fold needs.
 #[inline(always)]
 fn sign(x: f32) -> f32 {

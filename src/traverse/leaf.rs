@@ -14,8 +14,10 @@
 //!   stored normal (the idea of ESVO's contours, Laine & Karras 2010). The
 //!   voxelizer stores, in the leaf's otherwise unused `first_child` bytes, the
 //!   interval [lo, hi] of n·(p − c) over the leaf's triangles clipped to the
-//!   closed cube (n the normal as stored, c the cube's centre), rounded
-//!   outwards ([`Slab`]). The slab so holds every point of the surface inside
+//!   closed cube (n the normal as stored, as the point of the octahedron
+//!   |x| + |y| + |z| = 1 its code names, [`crate::geom::oct_decode_l1`], so
+//!   the test needs no square root; c the cube's centre), rounded outwards
+//!   ([`Slab`]). The slab so holds every point of the surface inside
 //!   the cube, whatever its curvature and whether the leaf holds one side of a
 //!   sheet or both: a closed surface stays closed (a ray leaving it crosses it
 //!   at a point of some leaf's slab), and where the surface is flat the slab
@@ -36,7 +38,7 @@
 //! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
 //! segment and the leaf's cell from its own frame.
 
-use crate::geom::oct_decode;
+use crate::geom::oct_decode_l1;
 use crate::octree::Descriptor;
 
 /// The shapes `--leaf` can name.
@@ -84,9 +86,18 @@ pub trait LeafShape: Send + Sync + 'static {
     const NAME: &'static str;
     /// The cube: traversals record t_in without calling [`LeafShape::hit`].
     const IS_CUBE: bool = false;
-    /// Where the segment a + t·d, t ∈ [`tin`, `tout`], first meets the shape
-    /// of the leaf `leaf` whose cube has centre `centre` and half edge `half`
-    /// (voxel space), as a parameter in [`tin`, `tout`]; `None` if it misses.
+    /// What the test needs of one leaf, decoded once per leaf visit (a packet
+    /// tests its rays against it lane by lane).
+    type Prepared: Copy;
+    /// The leaf `leaf` whose cube has centre `centre` and half edge `half`
+    /// (voxel space), ready for [`LeafShape::test`].
+    fn prepare(leaf: &Descriptor, centre: [f32; 3], half: f32) -> Self::Prepared;
+    /// Where the segment a + t·d, t ∈ [`tin`, `tout`], first meets the
+    /// prepared leaf's shape, as a parameter in [`tin`, `tout`]; `None` if it
+    /// misses.
+    fn test(leaf: &Self::Prepared, a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32>;
+    /// [`LeafShape::prepare`] and [`LeafShape::test`] at once.
+    #[inline(always)]
     fn hit(
         leaf: &Descriptor,
         centre: [f32; 3],
@@ -95,7 +106,9 @@ pub trait LeafShape: Send + Sync + 'static {
         d: [f32; 3],
         tin: f32,
         tout: f32,
-    ) -> Option<f32>;
+    ) -> Option<f32> {
+        Self::test(&Self::prepare(leaf, centre, half), a, d, tin, tout)
+    }
 }
 
 /// The cube: hit where the ray enters it.
@@ -103,8 +116,11 @@ pub struct Cube;
 impl LeafShape for Cube {
     const NAME: &'static str = "cube";
     const IS_CUBE: bool = true;
+    type Prepared = ();
     #[inline(always)]
-    fn hit(_: &Descriptor, _: [f32; 3], _: f32, _: [f32; 3], _: [f32; 3], tin: f32, _: f32) -> Option<f32> {
+    fn prepare(_: &Descriptor, _: [f32; 3], _: f32) {}
+    #[inline(always)]
+    fn test(_: &(), _: [f32; 3], _: [f32; 3], tin: f32, _: f32) -> Option<f32> {
         Some(tin)
     }
 }
@@ -119,11 +135,12 @@ pub(crate) fn half_of(depth: u32) -> f32 {
 pub const FLAG_SLAB: u8 = 1;
 
 /// Slab bounds are in units of 1/[`SLAB_STEPS`] of the leaf's half edge
-/// (|n·(p − c)| ≤ √3 half edges, so ±28,378 of i16's ±32,767).
+/// (with |n|₁ = 1, |n·(p − c)| ≤ one half edge, so ±16,384 of i16's ±32,767).
 pub const SLAB_STEPS: f32 = 16384.0;
 
 /// A plane leaf's slab: the points p of the cube with lo ≤ n·(p − c)/u ≤ hi,
-/// n the leaf's stored normal, c its centre, u = half edge / [`SLAB_STEPS`].
+/// n the leaf's stored normal ([`crate::geom::oct_decode_l1`]), c its centre,
+/// u = half edge / [`SLAB_STEPS`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Slab {
     pub lo: i16,
@@ -153,25 +170,28 @@ const SLAB_SLACK: f32 = 1.0 / (1u32 << 21) as f32;
 
 /// The plane (slab) leaf.
 pub struct Plane;
+
+/// A plane leaf's slab, decoded: normal, centre, bounds (voxel space,
+/// widened by [`SLAB_SLACK`]); `None` for a cube.
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedSlab(Option<([f32; 3], [f32; 3], f32, f32)>);
+
 impl LeafShape for Plane {
     const NAME: &'static str = "plane";
+    type Prepared = PreparedSlab;
+    #[inline(always)]
+    fn prepare(leaf: &Descriptor, c: [f32; 3], half: f32) -> PreparedSlab {
+        PreparedSlab(Slab::of(leaf).map(|slab| {
+            let n = oct_decode_l1(leaf.normal).to_array();
+            let unit = half * (1.0 / SLAB_STEPS);
+            (n, c, slab.lo as f32 * unit - SLAB_SLACK, slab.hi as f32 * unit + SLAB_SLACK)
+        }))
+    }
     #[inline]
-    fn hit(
-        leaf: &Descriptor,
-        c: [f32; 3],
-        half: f32,
-        a: [f32; 3],
-        d: [f32; 3],
-        tin: f32,
-        tout: f32,
-    ) -> Option<f32> {
-        let Some(slab) = Slab::of(leaf) else {
+    fn test(leaf: &PreparedSlab, a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32> {
+        let Some((n, c, lo, hi)) = leaf.0 else {
             return Some(tin);
         };
-        let n = oct_decode(leaf.normal).to_array();
-        let unit = half * (1.0 / SLAB_STEPS);
-        let lo = slab.lo as f32 * unit - SLAB_SLACK;
-        let hi = slab.hi as f32 * unit + SLAB_SLACK;
         // n·(p − c) at both ends: linear in t, so whether the segment meets
         // the slab is decided from the two values, without dividing (a slab
         // thinner than a float step is still met by every segment crossing it).
@@ -201,20 +221,18 @@ pub const SPHERE_RADIUS: f32 = std::f32::consts::SQRT_2;
 pub struct Sphere;
 impl LeafShape for Sphere {
     const NAME: &'static str = "sphere";
-    #[inline]
-    fn hit(
-        _: &Descriptor,
-        c: [f32; 3],
-        half: f32,
-        a: [f32; 3],
-        d: [f32; 3],
-        tin: f32,
-        tout: f32,
-    ) -> Option<f32> {
+    /// Centre and squared radius.
+    type Prepared = ([f32; 3], f32);
+    #[inline(always)]
+    fn prepare(_: &Descriptor, c: [f32; 3], half: f32) -> ([f32; 3], f32) {
         let r = half * SPHERE_RADIUS;
+        (c, r * r)
+    }
+    #[inline]
+    fn test(&(c, r2): &([f32; 3], f32), a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32> {
         // From the entry point, so that the quadratic's constant term is small.
         let q = [a[0] + tin * d[0] - c[0], a[1] + tin * d[1] - c[1], a[2] + tin * d[2] - c[2]];
-        let qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - r * r;
+        let qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - r2;
         if qq <= 0.0 {
             return Some(tin);
         }
@@ -237,7 +255,7 @@ impl LeafShape for Sphere {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::oct_encode;
+    use crate::geom::{oct_decode, oct_encode};
     use glam::Vec3;
 
     fn leaf(normal: Vec3, slab: Option<Slab>) -> Descriptor {

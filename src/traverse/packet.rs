@@ -214,13 +214,13 @@ impl Segments {
         let (ti, to) = (lanes(tin), lanes(tout));
         let [ax, ay, az] = self.a.map(lanes);
         let [dx, dy, dz] = self.d.map(lanes);
-        let half = half_of(depth);
+        let shape = L::prepare(leaf, centre, half_of(depth));
         let mut hit = 0u8;
         while r != 0 {
             let k = r.trailing_zeros() as usize;
             r &= r - 1;
             let (a, d) = ([ax[k], ay[k], az[k]], [dx[k], dy[k], dz[k]]);
-            if let Some(t) = L::hit(leaf, centre, half, a, d, ti[k], to[k]) {
+            if let Some(t) = L::test(&shape, a, d, ti[k], to[k]) {
                 out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
                 hit |= 1 << k;
             }

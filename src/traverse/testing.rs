@@ -441,7 +441,7 @@ pub fn random_root(rng: &mut Rng) -> RootCube {
 /// or along a face, an axis-aligned plane, none (a cube).
 pub fn with_random_slabs(rng: &mut Rng, mut t: Octree) -> Octree {
     use super::leaf::{Slab, FLAG_SLAB, SLAB_STEPS};
-    use crate::geom::{oct_decode, oct_encode};
+    use crate::geom::{oct_decode_l1, oct_encode};
     let axes = [Vec3::X, Vec3::Y, Vec3::Z, Vec3::NEG_X, Vec3::NEG_Y, Vec3::NEG_Z];
     for d in t.nodes.iter_mut().filter(|d| d.is_leaf()) {
         let n = match rng.below(4) {
@@ -455,7 +455,7 @@ pub fn with_random_slabs(rng: &mut Rng, mut t: Octree) -> Octree {
             _ => rng.dir(),
         };
         d.normal = oct_encode(n);
-        let m = oct_decode(d.normal);
+        let m = oct_decode_l1(d.normal);
         // How far the cube reaches along the stored normal, in slab steps.
         let reach = (m.abs().element_sum() * SLAB_STEPS) as i32;
         let s = |v: i32| v.clamp(i16::MIN as i32, i16::MAX as i32) as i16;
@@ -568,7 +568,7 @@ impl ShapedReference {
             match shape {
                 RefShape::Plane => {
                     if let Some(Slab { lo: sl, hi: sh }) = Slab::of(&desc) {
-                        let n = crate::geom::oct_decode(desc.normal).as_dvec3();
+                        let n = crate::geom::oct_decode_l1(desc.normal).as_dvec3();
                         let u = half / SLAB_STEPS as f64;
                         let (a, b) = (sl as f64 * u - slack - g, sh as f64 * u + slack + g);
                         let (s0, sd) = (n.dot(o - c), n.dot(d));

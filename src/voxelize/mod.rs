@@ -68,7 +68,7 @@ mod tribox;
 
 pub use tribox::{closest_bary, tri_box_overlap};
 
-use crate::geom::{oct_decode, oct_encode, RootCube};
+use crate::geom::{oct_decode_l1, oct_encode, RootCube};
 use crate::mesh::Mesh;
 use crate::traverse::leaf::{Slab, SLAB_STEPS};
 use crate::util::morton::{path_key, path_key_coords};
@@ -532,7 +532,8 @@ impl<E, F: FnMut(u32, [u32; 3], &[Voxel]) -> Result<(), E>> Run<'_, F> {
 /// The slab of a plane leaf (see [`crate::traverse::leaf`]) for every voxel of
 /// `out` (the merge of `recs`): the interval of n·(p − c) over the voxel's
 /// triangles clipped to its closed cube (grown by [`BOX_EPS`]), n the normal
-/// as it will be stored (its octahedral code decoded), c the cube's centre,
+/// as it will be stored (its octahedral code's point of the octahedron,
+/// [`crate::geom::oct_decode_l1`]), c the cube's centre,
 /// rounded outwards to the slab's steps. None where no triangle meets the
 /// cube in more than that epsilon, or where the slab holds the whole cube
 /// (the cube is the same shape, and cheaper).
@@ -556,7 +557,7 @@ fn add_slabs(recs: &[Rec], grid: &Grid, mesh: &Mesh, out: &mut [Voxel]) {
 /// The plane-leaf slab of the leaf at integer `cell` (grid units) holding
 /// triangles `tris`, along `normal` as stored (see [`add_slabs`]).
 pub fn leaf_slab(tris: impl Iterator<Item = [DVec3; 3]>, cell: [u32; 3], normal: Vec3) -> Option<Slab> {
-    let n = oct_decode(oct_encode(normal)).as_dvec3();
+    let n = oct_decode_l1(oct_encode(normal)).as_dvec3();
     let lo_corner = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
     let centre = lo_corner + DVec3::splat(0.5);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -740,7 +741,7 @@ mod tests {
         let tri = [DVec3::new(3.2, 4.1, 5.0), DVec3::new(5.9, 5.3, 7.4), DVec3::new(4.4, 6.8, 6.1)];
         let n = Vec3::new(0.3, -0.5, 0.8).normalize();
         let slab = leaf_slab([tri].into_iter(), cell, n).unwrap();
-        let m = oct_decode(oct_encode(n)).as_dvec3();
+        let m = oct_decode_l1(oct_encode(n)).as_dvec3();
         let (poly, len) = clip_to_cell(&tri, DVec3::new(4.0, 5.0, 6.0));
         assert!(len >= 3);
         for p in &poly[..len] {
