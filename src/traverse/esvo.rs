@@ -71,7 +71,7 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
 
 /// [`trace_ray`] with leaves hit as shape `L`: the shape test is the other
 /// traversals' ([`LeafShape::hit`]) on the ray's segment as
-/// [`Segment::new`] gives it and the leaf's cell in that frame; a ray that
+/// `Segment::new` (the scalar traversal's) gives it and the leaf's cell in that frame; a ray that
 /// misses a leaf's shape advances past the leaf as past an empty cell.
 // Per-axis loops index several arrays (p, coef, pos, tc) by the same axis.
 #[allow(clippy::needless_range_loop)]

@@ -151,8 +151,10 @@ impl Slab {
     /// The slab a leaf descriptor holds, if any.
     #[inline(always)]
     pub fn of(leaf: &Descriptor) -> Option<Slab> {
-        (leaf.flags & FLAG_SLAB != 0)
-            .then(|| Slab { lo: leaf.first_child as u16 as i16, hi: (leaf.first_child >> 16) as u16 as i16 })
+        (leaf.flags & FLAG_SLAB != 0).then_some(Slab {
+            lo: leaf.first_child as u16 as i16,
+            hi: (leaf.first_child >> 16) as u16 as i16,
+        })
     }
     /// `first_child` bits holding this slab.
     pub fn bits(self) -> u32 {
@@ -172,7 +174,7 @@ const SLAB_SLACK: f32 = 1.0 / (1u32 << 21) as f32;
 pub struct Plane;
 
 /// A plane leaf's slab, decoded: normal, centre, bounds (voxel space,
-/// widened by [`SLAB_SLACK`]); `None` for a cube.
+/// widened by a few ulps for rounding); `None` for a cube.
 #[derive(Clone, Copy, Debug)]
 pub struct PreparedSlab(Option<([f32; 3], [f32; 3], f32, f32)>);
 

@@ -555,7 +555,7 @@ fn add_slabs(recs: &[Rec], grid: &Grid, mesh: &Mesh, out: &mut [Voxel]) {
 }
 
 /// The plane-leaf slab of the leaf at integer `cell` (grid units) holding
-/// triangles `tris`, along `normal` as stored (see [`add_slabs`]).
+/// triangles `tris`, along `normal` as stored (the slab of its triangles clipped to its closed cube, see [`crate::traverse::leaf`]).
 pub fn leaf_slab(tris: impl Iterator<Item = [DVec3; 3]>, cell: [u32; 3], normal: Vec3) -> Option<Slab> {
     let n = oct_decode_l1(oct_encode(normal)).as_dvec3();
     let lo_corner = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
