@@ -586,13 +586,17 @@ pub fn leaf_slab(tris: impl Iterator<Item = [DVec3; 3]>, cell: [u32; 3], normal:
 /// Triangle `tri` clipped to the closed unit cube at `corner` grown by
 /// [`BOX_EPS`] (Sutherland–Hodgman): the polygon's vertices and their count.
 fn clip_to_cell(tri: &[DVec3; 3], corner: DVec3) -> ([DVec3; 12], usize) {
-    let mut poly = [DVec3::ZERO; 12];
-    poly[..3].copy_from_slice(tri);
+    let (mut a, mut b) = ([DVec3::ZERO; 12], [DVec3::ZERO; 12]);
+    a[..3].copy_from_slice(tri);
+    let (mut poly, mut next) = (&mut a, &mut b);
     let mut len = 3;
-    let mut next = [DVec3::ZERO; 12];
     for axis in 0..3 {
         for (bound, keep_below) in [(corner[axis] - BOX_EPS, false), (corner[axis] + 1.0 + BOX_EPS, true)] {
             let inside = |p: DVec3| if keep_below { p[axis] <= bound } else { p[axis] >= bound };
+            // Most of a leaf's triangles lie on the inner side of most faces.
+            if poly[..len].iter().all(|&p| inside(p)) {
+                continue;
+            }
             let mut m = 0;
             for i in 0..len {
                 let (p, q) = (poly[i], poly[(i + 1) % len]);
@@ -608,14 +612,14 @@ fn clip_to_cell(tri: &[DVec3; 3], corner: DVec3) -> ([DVec3; 12], usize) {
                     m += 1;
                 }
             }
-            poly = next;
+            std::mem::swap(&mut poly, &mut next);
             len = m;
             if len == 0 {
-                return (poly, 0);
+                return (*poly, 0);
             }
         }
     }
-    (poly, len)
+    (*poly, len)
 }
 
 /// Reduces records sorted by (key, tri) into voxels appended to `out`.
