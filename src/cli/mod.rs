@@ -22,7 +22,7 @@ use svocast::mesh::Mesh;
 use svocast::octree::Octree;
 use svocast::render::framing::BOUNDS_DEPTH;
 use svocast::store::{file, Loader, Request};
-use svocast::traverse::leaf::{Slab, SLAB_BYTES};
+use svocast::traverse::leaf::{slab_of, SLAB_BYTES};
 use svocast::util::plural;
 use svocast::voxelize::{self, Method, Progress};
 
@@ -377,7 +377,7 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
     let per_node = |bytes: u64| bytes as f64 / tree.node_count().max(1) as f64;
     // Plane leaves' slabs live in bytes a leaf's descriptor has free: they use
     // SLAB_BYTES of each such leaf and add none to the node's 12.
-    let plane_leaves = tree.nodes.iter().filter(|d| Slab::of(d).is_some()).count() as u64;
+    let plane_leaves = tree.nodes.iter().filter(|d| slab_of(d).is_some()).count() as u64;
     let leaf_shape_bytes = plane_leaves * SLAB_BYTES;
     if a.json {
         let j = serde_json::json!({

@@ -122,6 +122,43 @@ pub fn offset_planes(planes: [f32; 3], q: f32, slot: usize) -> [f32; 3] {
     [planes[0] + s(4), planes[1] + s(2), planes[2] + s(1)]
 }
 
+// Plane leaves (issue 11, `traverse::leaf`): the slab a leaf stores in its
+// descriptor's free bytes, here so that the voxelizer and the node format can
+// write it without depending on the traversals.
+
+/// `octree::Descriptor::flags` bit: the leaf's `first_child` bytes hold a [`Slab`].
+pub const FLAG_SLAB: u8 = 1;
+
+/// Slab bounds are in units of 1/[`SLAB_STEPS`] of the leaf's half edge
+/// (with |n|₁ = 1, |n·(p − c)| ≤ one half edge, so ±16,384 of i16's ±32,767).
+pub const SLAB_STEPS: f32 = 16384.0;
+
+/// A plane leaf's slab: the points p of the cube with lo ≤ n·(p − c)/u ≤ hi,
+/// n the leaf's stored normal ([`crate::geom::oct_decode_l1`]), c its centre,
+/// u = half edge / [`SLAB_STEPS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slab {
+    pub lo: i16,
+    pub hi: i16,
+}
+
+impl Slab {
+    /// The slab a leaf's `first_child` and `flags` hold, if any.
+    #[inline(always)]
+    pub fn from_bits(first_child: u32, flags: u8) -> Option<Slab> {
+        (flags & FLAG_SLAB != 0)
+            .then_some(Slab { lo: first_child as u16 as i16, hi: (first_child >> 16) as u16 as i16 })
+    }
+    /// `first_child` bits holding this slab.
+    pub fn bits(self) -> u32 {
+        self.lo as u16 as u32 | (self.hi as u16 as u32) << 16
+    }
+}
+
+/// Bytes of a leaf's descriptor a slab uses (its `first_child` and `flags`,
+/// free in a leaf: a slab adds nothing to a node's 12 bytes).
+pub const SLAB_BYTES: u64 = 5;
+
 /// A unit normal as a 16-bit octahedral code: the octahedron's unfolding
 /// (Cigolle et al. 2014) with each coordinate in signed 8-bit fixed point
 /// (−127…127 for −1…1, so the axes are exact). Of the four codes around the

@@ -18,7 +18,7 @@
 //! once, at the end.
 
 use crate::geom::{oct_decode, oct_encode, RootCube};
-use crate::traverse::leaf::{Slab, FLAG_SLAB};
+use crate::geom::{Slab, FLAG_SLAB};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 

@@ -131,40 +131,13 @@ pub(crate) fn half_of(depth: u32) -> f32 {
     f32::from_bits((127 - depth) << 23)
 }
 
-/// `Descriptor::flags` bit: the leaf's `first_child` bytes hold a [`Slab`].
-pub const FLAG_SLAB: u8 = 1;
+pub use crate::geom::{Slab, FLAG_SLAB, SLAB_BYTES, SLAB_STEPS};
 
-/// Slab bounds are in units of 1/[`SLAB_STEPS`] of the leaf's half edge
-/// (with |n|₁ = 1, |n·(p − c)| ≤ one half edge, so ±16,384 of i16's ±32,767).
-pub const SLAB_STEPS: f32 = 16384.0;
-
-/// A plane leaf's slab: the points p of the cube with lo ≤ n·(p − c)/u ≤ hi,
-/// n the leaf's stored normal ([`crate::geom::oct_decode_l1`]), c its centre,
-/// u = half edge / [`SLAB_STEPS`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Slab {
-    pub lo: i16,
-    pub hi: i16,
+/// The slab a leaf descriptor holds, if any.
+#[inline(always)]
+pub fn slab_of(leaf: &Descriptor) -> Option<Slab> {
+    Slab::from_bits(leaf.first_child, leaf.flags)
 }
-
-impl Slab {
-    /// The slab a leaf descriptor holds, if any.
-    #[inline(always)]
-    pub fn of(leaf: &Descriptor) -> Option<Slab> {
-        (leaf.flags & FLAG_SLAB != 0).then_some(Slab {
-            lo: leaf.first_child as u16 as i16,
-            hi: (leaf.first_child >> 16) as u16 as i16,
-        })
-    }
-    /// `first_child` bits holding this slab.
-    pub fn bits(self) -> u32 {
-        self.lo as u16 as u32 | (self.hi as u16 as u32) << 16
-    }
-}
-
-/// Bytes of a leaf's descriptor a slab uses (its `first_child` and `flags`,
-/// free in a leaf: a slab adds nothing to a node's 12 bytes).
-pub const SLAB_BYTES: u64 = 5;
 
 /// How far (voxel space) the slab test widens a slab for the rounding of
 /// the points it evaluates: a few ulps of coordinates in [−1, 1].
@@ -183,7 +156,7 @@ impl LeafShape for Plane {
     type Prepared = PreparedSlab;
     #[inline(always)]
     fn prepare(leaf: &Descriptor, c: [f32; 3], half: f32) -> PreparedSlab {
-        PreparedSlab(Slab::of(leaf).map(|slab| {
+        PreparedSlab(slab_of(leaf).map(|slab| {
             let n = oct_decode_l1(leaf.normal).to_array();
             let unit = half * (1.0 / SLAB_STEPS);
             (n, c, slab.lo as f32 * unit - SLAB_SLACK, slab.hi as f32 * unit + SLAB_SLACK)
@@ -273,10 +246,10 @@ mod tests {
     fn slabs_round_trip_through_the_descriptor() {
         for (lo, hi) in [(0i16, 0i16), (-28378, 28378), (-1, 5), (i16::MIN, i16::MAX), (100, 101)] {
             let d = leaf(Vec3::Z, Some(Slab { lo, hi }));
-            assert_eq!(Slab::of(&d), Some(Slab { lo, hi }));
+            assert_eq!(slab_of(&d), Some(Slab { lo, hi }));
         }
-        assert_eq!(Slab::of(&leaf(Vec3::Z, None)), None);
-        assert_eq!(Slab::of(&Descriptor::default()), None, "a zeroed leaf is a cube");
+        assert_eq!(slab_of(&leaf(Vec3::Z, None)), None);
+        assert_eq!(slab_of(&Descriptor::default()), None, "a zeroed leaf is a cube");
     }
 
     #[test]

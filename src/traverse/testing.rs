@@ -544,7 +544,7 @@ impl ShapedReference {
     /// The first parameter t ≥ 0 at which the ray meets a leaf's cube ∩
     /// shape grown by `g` (negative: shrunk), over all leaves.
     pub fn first(&self, shape: RefShape, o: glam::DVec3, d: glam::DVec3, g: f64) -> f64 {
-        use super::leaf::{Slab, SLAB_STEPS, SPHERE_RADIUS};
+        use super::leaf::{slab_of, Slab, SLAB_STEPS, SPHERE_RADIUS};
         let slack = self.root.size as f64 / 2.0 / (1u64 << 21) as f64;
         let mut best = f64::INFINITY;
         for &(_, min, edge, desc) in &self.leaves {
@@ -567,7 +567,7 @@ impl ShapedReference {
             let half = edge / 2.0;
             match shape {
                 RefShape::Plane => {
-                    if let Some(Slab { lo: sl, hi: sh }) = Slab::of(&desc) {
+                    if let Some(Slab { lo: sl, hi: sh }) = slab_of(&desc) {
                         let n = crate::geom::oct_decode_l1(desc.normal).as_dvec3();
                         let u = half / SLAB_STEPS as f64;
                         let (a, b) = (sl as f64 * u - slack - g, sh as f64 * u + slack + g);

@@ -68,9 +68,8 @@ mod tribox;
 
 pub use tribox::{closest_bary, tri_box_overlap};
 
-use crate::geom::{oct_decode_l1, oct_encode, RootCube};
+use crate::geom::{oct_decode_l1, oct_encode, RootCube, Slab, SLAB_STEPS};
 use crate::mesh::Mesh;
-use crate::traverse::leaf::{Slab, SLAB_STEPS};
 use crate::util::morton::{path_key, path_key_coords};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
