@@ -504,3 +504,59 @@ fn accuracy_reports_error_beside_cost_for_each_setting() {
     let err = fails(&svocast(&["accuracy", "/nonexistent.obj"]));
     assert!(err.contains("/nonexistent.obj"), "{err}");
 }
+
+/// `--leaf`: the file carries plane leaves' slabs (`info` counts them and the
+/// bytes they use, none added), and `--depth-out` is the distance to the
+/// shape's hit: a slab or ball lies inside its leaf's cube, so every pixel a
+/// shape hits the cube hits too, no nearer, and plane leaves hit some pixels
+/// farther in.
+#[test]
+fn leaf_shapes_are_in_the_file_and_in_the_depth() {
+    let d = tmp();
+    let svo = d.path().join("bunny.svo");
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "7"]));
+    let info = json_last(&ok(&svocast(&["info", s(&svo), "--json"])));
+    let planes = info["plane_leaves"].as_u64().unwrap();
+    let leaves =
+        *serde_json::from_value::<Vec<u64>>(info["nodes_per_level"].clone()).unwrap().last().unwrap();
+    assert!(planes > leaves / 2 && planes <= leaves, "{planes} plane leaves of {leaves}");
+    assert_eq!(info["leaf_shape_bytes"].as_u64().unwrap(), 5 * planes);
+    assert_eq!(info["leaf_shape_added_bytes"], 0);
+    let depth = |leaf: &str| {
+        let pfm = d.path().join(format!("{leaf}.pfm"));
+        let png = d.path().join(format!("{leaf}.png"));
+        let j = json_last(&ok(&svocast(&[
+            "render",
+            s(&svo),
+            "-o",
+            s(&png),
+            "--width",
+            "96",
+            "--height",
+            "72",
+            "--leaf",
+            leaf,
+            "--depth-out",
+            s(&pfm),
+            "--json",
+        ])));
+        assert_eq!(j["leaf"], leaf);
+        svocast::util::pfm::decode(&std::fs::read(&pfm).unwrap()).expect("valid PFM").2
+    };
+    let cube = depth("cube");
+    for leaf in ["plane", "sphere"] {
+        let shaped = depth(leaf);
+        let mut farther = 0;
+        for (c, p) in cube.iter().zip(&shaped) {
+            if p.is_finite() {
+                assert!(c.is_finite() && p >= c, "{leaf}: {p} before the cube's {c}");
+                farther += (p > c) as usize;
+            }
+        }
+        assert!(farther > 0, "{leaf}: every hit at the cube's entry");
+    }
+    let o = svocast(&["render", s(&svo), "-o", s(&d.path().join("x.png")), "--leaf", "torus"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("torus") && err.contains("plane"), "{err}");
+}
