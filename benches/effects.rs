@@ -49,7 +49,7 @@ fn main() {
     let camera = Camera::new(eye, target, Vec3::Y, 40.0, width, height);
     let stop = tree.levels;
     // What plain `render` traces for the shaded view: no depth target.
-    let targets = Targets { depth: false, cost: false };
+    let targets = Targets { depth: false, cost: false, ..Targets::default() };
     let shading = Shading { view: View::Shaded, ..Shading::default() };
     let lighting = Lighting::default();
     let spec = FrameSpec { algo, camera: &camera, stop_depth: stop, lighting: &lighting, targets };

@@ -332,7 +332,7 @@ fn a_scene_without_effects_runs_no_secondary_pass_and_allocates_nothing_for_one(
             camera: &camera,
             stop_depth: 7,
             lighting: &lighting,
-            targets: Targets { depth: false, cost: false },
+            targets: Targets { depth: false, cost: false, ..Targets::default() },
         };
         let (mut frame, mut b) = (Frame::default(), EffectBuffers::default());
         let passes = trace_scene(&t, &spec, &mut frame, &mut b);
@@ -351,7 +351,7 @@ fn a_scene_without_effects_runs_no_secondary_pass_and_allocates_nothing_for_one(
                 &t,
                 &camera,
                 7,
-                Targets { depth: false, cost: false },
+                Targets { depth: false, cost: false, ..Targets::default() },
                 &mut plain,
             );
             let mut want = Vec::new();

@@ -152,7 +152,7 @@ pub fn trace_scene<S: NodeStore + ?Sized>(
     buffers: &mut EffectBuffers,
 ) -> Vec<Pass> {
     let l = spec.lighting;
-    let targets = Targets { depth: spec.targets.depth || l.needs_depth(), cost: spec.targets.cost };
+    let targets = Targets { depth: spec.targets.depth || l.needs_depth(), ..spec.targets };
     let t = Instant::now();
     trace_frame(spec.algo, store, spec.camera, spec.stop_depth, targets, frame);
     let (w, h) = (spec.camera.width as u64, spec.camera.height as u64);

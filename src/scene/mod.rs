@@ -26,7 +26,7 @@
 pub mod compare;
 pub mod effects;
 
-use crate::traverse::Algo;
+use crate::traverse::{Algo, Leaf};
 use crate::voxelize::Method;
 use glam::Vec3;
 use serde::Deserialize;
@@ -46,6 +46,8 @@ pub struct Scene {
     pub method: Option<Method>,
     pub stop_depth: Option<u32>,
     pub algo: Option<Algo>,
+    /// The leaf shape primary rays hit (`--leaf`).
+    pub leaf: Option<Leaf>,
     pub camera: CameraSpec,
     pub width: Option<u32>,
     pub height: Option<u32>,
@@ -199,6 +201,17 @@ impl Scene {
             })?),
             None => None,
         };
+        let leaf = match &raw.leaf {
+            Some(l) => Some(Leaf::from_name(l.get_ref()).ok_or_else(|| {
+                let names: Vec<&str> = Leaf::ALL.iter().map(|l| l.name()).collect();
+                at(
+                    l.span(),
+                    "leaf",
+                    format!("'{}' is not a leaf shape; one of {}", l.get_ref(), names.join(", ")),
+                )
+            })?),
+            None => None,
+        };
         let camera = match &raw.camera {
             Some(c) => {
                 let r = c.get_ref();
@@ -266,6 +279,7 @@ impl Scene {
             }),
             stop_depth: raw.stop_depth,
             algo,
+            leaf,
             camera,
             width: image.width.map(|s| s.0),
             height: image.height.map(|s| s.0),
@@ -356,6 +370,7 @@ struct RawScene {
     method: Option<Spanned<MethodName>>,
     stop_depth: Option<u32>,
     algo: Option<Spanned<String>>,
+    leaf: Option<Spanned<String>>,
     ambient: Option<Unit>,
     camera: Option<Spanned<RawCamera>>,
     image: Option<RawImage>,

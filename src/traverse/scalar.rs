@@ -32,6 +32,7 @@
 //! A point on a splitting plane belongs to the child above it (the sign of +0 is
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
+use super::leaf::{half_of, LeafShape};
 use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
@@ -213,13 +214,26 @@ pub fn trace_ray<S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
+    trace_ray_shaped::<super::Cube, S, C>(store, origin, dir, stop_depth, counters)
+}
+
+/// [`trace_ray`] with leaves hit as shape `L`: a ray that misses a leaf's
+/// shape goes on to the next leaf.
+#[inline]
+pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
     if store.is_empty() {
         return Hit::MISS;
     }
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
-    trace_segment(store, &seg, stop_depth, counters)
+    trace_segment::<L, S, C>(store, &seg, stop_depth, counters)
 }
 
 /// Traces one secondary ray, from `origin` along `dir` as far as `t_max`
@@ -239,12 +253,15 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new_bounded(&store.root_cube(), origin, dir, t_max) else {
         return Hit::MISS;
     };
-    trace_segment(store, &seg, stop_depth, counters)
+    // Secondary rays see leaves as cubes (a shadow or AO ray starts two
+    // voxels off the surface, outside the leaves whose shapes it leaves).
+    trace_segment::<super::Cube, S, C>(store, &seg, stop_depth, counters)
 }
 
-/// The traversal loop along a segment (primary or secondary).
+/// The traversal loop along a segment (primary or secondary), leaves hit as
+/// shape `L`.
 #[inline(always)]
-fn trace_segment<S: NodeStore + ?Sized, C: Counters>(
+fn trace_segment<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segment,
     stop_depth: u32,
@@ -264,7 +281,26 @@ fn trace_segment<S: NodeStore + ?Sized, C: Counters>(
         // read: it counts as a leaf.
         let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            return Hit { node, t: seg.world_t(tin) };
+            if L::IS_CUBE || depth == STAND_IN {
+                return Hit { node, t: seg.world_t(tin) };
+            }
+            // At the stop depth only a leaf of the tree has a shape.
+            let tn = if depth < stop_depth { tn } else { store.node(node) };
+            if !tn.is_leaf() {
+                return Hit { node, t: seg.world_t(tin) };
+            }
+            // A leaf of the tree: its centre from its parent's planes.
+            let centre = match depth {
+                0 => [0.0; 3],
+                _ => {
+                    let up = depth as usize - 1;
+                    offset_planes(path[up], half_edge(up as u32), (depth_slot & 7) as usize)
+                }
+            };
+            match L::hit(&tn, centre, half_of(depth), seg.a, seg.d, tin, tout) {
+                Some(t) => return Hit { node, t: seg.world_t(t) },
+                None => continue,
+            }
         }
         if depth > 0 {
             let up = depth as usize - 1;
@@ -317,13 +353,13 @@ fn trace_segment<S: NodeStore + ?Sized, C: Counters>(
 impl Traversal for Scalar {
     const NAME: &'static str = "scalar";
 
-    fn trace<S: NodeStore + ?Sized, C: Counters>(
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        super::each_lane(rays, counters, |o, d, c| trace_ray(store, o, d, stop_depth, c))
+        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
