@@ -281,6 +281,30 @@ pub(crate) fn load_coarse(loader: &mut Loader, camera: &args::CameraArgs) {
     }
 }
 
+/// A scene's mesh settings (`levels`, `method`) for the model `input`: none
+/// for an .svo, which keeps its own, with a warning where the scene sets them
+/// (said, not silently dropped).
+pub(crate) fn scene_mesh_settings(
+    s: &svocast::scene::Scene,
+    input: Option<&Path>,
+) -> (Option<u32>, Option<MethodArg>) {
+    if let Some(svo) = input.filter(|p| is_svo(p)) {
+        if s.levels.is_some() || s.method.is_some() {
+            eprintln!(
+                "warning: {}: levels and method apply to a mesh model; {} is an .svo and keeps its own",
+                s.path.display(),
+                svo.display()
+            );
+        }
+        return (None, None);
+    }
+    let method = s.method.map(|m| match m {
+        Method::Conservative => MethodArg::Conservative,
+        Method::Subdivide => MethodArg::Subdivide,
+    });
+    (s.levels, method)
+}
+
 pub(crate) fn is_svo(path: &Path) -> bool {
     path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svo"))
 }

@@ -21,7 +21,6 @@ use svocast::scene::{Light, Scene};
 use svocast::store::Loader;
 use svocast::traverse::{Algo, Leaf};
 use svocast::util::{plural, stats};
-use svocast::voxelize::Method;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub(crate) enum ViewArg {
@@ -206,20 +205,12 @@ fn apply_scene(a: &mut RenderArgs, s: &Scene, given: &[String]) {
     if not("input") && s.model.is_some() {
         a.input = s.model.clone();
     }
-    // A mesh's settings only for a mesh (an .svo given on the command line
-    // has its own).
-    if !a.input.as_ref().is_some_and(|p| is_svo(p)) {
-        if not("levels") && s.levels.is_some() {
-            a.levels = s.levels;
-        }
-        if not("method") {
-            if let Some(m) = s.method {
-                a.method = Some(match m {
-                    Method::Conservative => MethodArg::Conservative,
-                    Method::Subdivide => MethodArg::Subdivide,
-                });
-            }
-        }
+    let (levels, method) = super::scene_mesh_settings(s, a.input.as_deref());
+    if not("levels") && levels.is_some() {
+        a.levels = levels;
+    }
+    if not("method") && method.is_some() {
+        a.method = method;
     }
     if not("stop_depth") && s.stop_depth.is_some() {
         a.stop_depth = s.stop_depth;

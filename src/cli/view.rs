@@ -15,7 +15,6 @@ use svocast::scene::Scene;
 use svocast::store::{Loader, Streamer};
 use svocast::traverse::{Algo, Leaf};
 use svocast::viewer::{self, Loaded, Options, Streamed, ViewerError};
-use svocast::voxelize::Method;
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct ViewArgs {
@@ -97,16 +96,12 @@ fn apply_scene(a: &mut ViewArgs, s: &Scene, given: &[String]) {
     if not("input") && s.model.is_some() {
         a.input = s.model.clone();
     }
-    if !a.input.as_ref().is_some_and(|p| is_svo(p)) {
-        if not("levels") && s.levels.is_some() {
-            a.levels = s.levels;
-        }
-        if let (true, Some(m)) = (not("method"), s.method) {
-            a.method = Some(match m {
-                Method::Conservative => MethodArg::Conservative,
-                Method::Subdivide => MethodArg::Subdivide,
-            });
-        }
+    let (levels, method) = super::scene_mesh_settings(s, a.input.as_deref());
+    if not("levels") && levels.is_some() {
+        a.levels = levels;
+    }
+    if not("method") && method.is_some() {
+        a.method = method;
     }
     if not("stop_depth") && s.stop_depth.is_some() {
         a.stop_depth = s.stop_depth;
