@@ -635,3 +635,20 @@ fn leaf_shapes_are_in_the_file_and_in_the_depth() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("torus") && err.contains("plane"), "{err}");
 }
+
+/// A scene's `levels` and `method` are for its mesh model: an .svo given on
+/// the command line instead keeps its own, and the user is told so rather
+/// than left to wonder (a scene whose own model is an .svo with `levels` is
+/// an error naming the line).
+#[test]
+fn a_scenes_mesh_settings_with_an_svo_model_are_reported_not_applied() {
+    let d = tmp();
+    let svo = d.path().join("b.svo");
+    ok(&svocast(&["voxelize", &bunny(), "-o", s(&svo), "--levels", "5"]));
+    let scene = scene_file(d.path(), "[image]\nwidth = 32\nheight = 24\n");
+    let o = svocast(&["render", s(&svo), "--scene", s(&scene), "-o", s(&d.path().join("r.png")), "--json"]);
+    let j = json_last(&ok(&o));
+    assert_eq!(j["levels"], 5, "the .svo keeps its own levels");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("s.toml") && err.contains("keeps its own"), "{err}");
+}

@@ -281,14 +281,30 @@ pub(crate) fn load_coarse(loader: &mut Loader, camera: &args::CameraArgs) {
     }
 }
 
-/// A scene's mesh settings (`levels`, `method`) for the model `input`: none
-/// for an .svo, which keeps its own, with a warning where the scene sets them
-/// (said, not silently dropped).
-pub(crate) fn scene_mesh_settings(
-    s: &svocast::scene::Scene,
-    input: Option<&Path>,
-) -> (Option<u32>, Option<MethodArg>) {
-    if let Some(svo) = input.filter(|p| is_svo(p)) {
+/// The flags of `render` and `view` that a scene can set, borrowed from
+/// either command's arguments.
+pub(crate) struct SceneFlags<'a> {
+    pub(crate) input: &'a mut Option<PathBuf>,
+    pub(crate) levels: &'a mut Option<u32>,
+    pub(crate) method: &'a mut Option<MethodArg>,
+    pub(crate) stop_depth: &'a mut Option<u32>,
+    pub(crate) algo: &'a mut Option<svocast::traverse::Algo>,
+    pub(crate) leaf: &'a mut Option<svocast::traverse::Leaf>,
+    pub(crate) width: &'a mut u32,
+    pub(crate) height: &'a mut u32,
+    pub(crate) camera: &'a mut args::CameraArgs,
+}
+
+/// Fills the flags not given on the command line (`given`: clap's ids of
+/// those that were) from the scene. A scene's `levels` and `method` apply to
+/// a mesh model only: an .svo keeps its own, with a warning where the scene
+/// sets them (said, not silently dropped).
+pub(crate) fn apply_scene(s: &svocast::scene::Scene, given: &[String], f: SceneFlags<'_>) {
+    let not = |id: &str| !given.iter().any(|g| g == id);
+    if not("input") && s.model.is_some() {
+        *f.input = s.model.clone();
+    }
+    if let Some(svo) = f.input.as_ref().filter(|p| is_svo(p)) {
         if s.levels.is_some() || s.method.is_some() {
             eprintln!(
                 "warning: {}: levels and method apply to a mesh model; {} is an .svo and keeps its own",
@@ -296,13 +312,45 @@ pub(crate) fn scene_mesh_settings(
                 svo.display()
             );
         }
-        return (None, None);
+    } else {
+        if not("levels") && s.levels.is_some() {
+            *f.levels = s.levels;
+        }
+        if let (true, Some(m)) = (not("method"), s.method) {
+            *f.method = Some(match m {
+                Method::Conservative => MethodArg::Conservative,
+                Method::Subdivide => MethodArg::Subdivide,
+            });
+        }
     }
-    let method = s.method.map(|m| match m {
-        Method::Conservative => MethodArg::Conservative,
-        Method::Subdivide => MethodArg::Subdivide,
-    });
-    (s.levels, method)
+    if not("stop_depth") && s.stop_depth.is_some() {
+        *f.stop_depth = s.stop_depth;
+    }
+    if not("algo") && s.algo.is_some() {
+        *f.algo = s.algo;
+    }
+    if not("leaf") && s.leaf.is_some() {
+        *f.leaf = s.leaf;
+    }
+    if let (true, Some(w)) = (not("width"), s.width) {
+        *f.width = w;
+    }
+    if let (true, Some(h)) = (not("height"), s.height) {
+        *f.height = h;
+    }
+    let c = &s.camera;
+    if not("eye") && c.eye.is_some() {
+        f.camera.eye = c.eye;
+    }
+    if not("target") && c.target.is_some() {
+        f.camera.target = c.target;
+    }
+    if let (true, Some(up)) = (not("up"), c.up) {
+        f.camera.up = up;
+    }
+    if let (true, Some(fov)) = (not("fov"), c.fov) {
+        f.camera.fov = fov;
+    }
 }
 
 pub(crate) fn is_svo(path: &Path) -> bool {

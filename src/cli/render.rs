@@ -198,48 +198,20 @@ pub(crate) fn check(a: &RenderArgs) -> Result<()> {
     a.camera.check()
 }
 
-/// Fills the flags not given on the command line (`given` holds the ones
-/// that were) from the scene.
+/// Fills the flags not given on the command line from the scene.
 fn apply_scene(a: &mut RenderArgs, s: &Scene, given: &[String]) {
-    let not = |id: &str| !given.iter().any(|g| g == id);
-    if not("input") && s.model.is_some() {
-        a.input = s.model.clone();
-    }
-    let (levels, method) = super::scene_mesh_settings(s, a.input.as_deref());
-    if not("levels") && levels.is_some() {
-        a.levels = levels;
-    }
-    if not("method") && method.is_some() {
-        a.method = method;
-    }
-    if not("stop_depth") && s.stop_depth.is_some() {
-        a.stop_depth = s.stop_depth;
-    }
-    if not("algo") && s.algo.is_some() {
-        a.algo = s.algo;
-    }
-    if not("leaf") && s.leaf.is_some() {
-        a.leaf = s.leaf;
-    }
-    if let (true, Some(w)) = (not("width"), s.width) {
-        a.width = w;
-    }
-    if let (true, Some(h)) = (not("height"), s.height) {
-        a.height = h;
-    }
-    let c = &s.camera;
-    if not("eye") && c.eye.is_some() {
-        a.camera.eye = c.eye;
-    }
-    if not("target") && c.target.is_some() {
-        a.camera.target = c.target;
-    }
-    if let (true, Some(up)) = (not("up"), c.up) {
-        a.camera.up = up;
-    }
-    if let (true, Some(fov)) = (not("fov"), c.fov) {
-        a.camera.fov = fov;
-    }
+    let flags = super::SceneFlags {
+        input: &mut a.input,
+        levels: &mut a.levels,
+        method: &mut a.method,
+        stop_depth: &mut a.stop_depth,
+        algo: &mut a.algo,
+        leaf: &mut a.leaf,
+        width: &mut a.width,
+        height: &mut a.height,
+        camera: &mut a.camera,
+    };
+    super::apply_scene(s, given, flags);
 }
 
 /// `svocast render` without `--stream`: the whole octree in memory.
