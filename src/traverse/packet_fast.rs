@@ -47,19 +47,10 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
         if store.is_empty() {
-            return out;
+            return [Hit::MISS; 8];
         }
-        let seg = Segments::new(store, rays);
-        if seg.hit_root == 0 {
-            return out;
-        }
-        match shared_order(&seg) {
-            Some(flip) => trace_shared::<L, S, C>(store, &seg, flip, stop_depth, counters, &mut out),
-            None => return trace_literal::<L, S, C>(store, &seg, stop_depth, counters),
-        }
-        out
+        trace_segments::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -73,20 +64,32 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let mut out = [Hit::MISS; 8];
         if store.is_empty() {
-            return out;
+            return [Hit::MISS; 8];
         }
-        let seg = Segments::new_secondary(store, rays);
-        if seg.hit_root == 0 {
-            return out;
-        }
-        match shared_order(&seg) {
-            Some(flip) => trace_shared::<Cube, S, C>(store, &seg, flip, stop_depth, counters, &mut out),
-            None => return trace_literal::<Cube, S, C>(store, &seg, stop_depth, counters),
-        }
-        out
+        // Secondary rays see leaves as cubes (see the module doc of `traverse`).
+        trace_segments::<Cube, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
     }
+}
+
+/// The loops from a packet's segments: one child order for the whole packet
+/// where its rays allow it, the literal traversal's regrouping otherwise.
+#[inline(always)]
+fn trace_segments<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    seg: &Segments,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let mut out = [Hit::MISS; 8];
+    if seg.hit_root == 0 {
+        return out;
+    }
+    match shared_order(seg) {
+        Some(flip) => trace_shared::<L, S, C>(store, seg, flip, stop_depth, counters, &mut out),
+        None => return trace_literal::<L, S, C>(store, seg, stop_depth, counters),
+    }
+    out
 }
 
 /// The child-index bits to flip so that descending index order is front to back
