@@ -271,18 +271,28 @@ pub fn assert_same<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: &RayPacket
     let mut cp = LaneCounters::default();
     let want = Scalar::trace(t, rays, stop, &mut cs);
     let got = T::trace(t, rays, stop, &mut cp);
+    assert_lanes_same(T::NAME, rays, stop, (&want, &cs), (&got, &cp));
+}
+
+/// The scalar traversal's hits and per-lane visits `want` against those of
+/// traversal `name`, `got`, lane for lane and bit for bit: each lane pops
+/// exactly the scalar's nodes.
+fn assert_lanes_same(
+    name: &str,
+    rays: &dyn std::fmt::Debug,
+    stop: u32,
+    (want, cs): (&[Hit; 8], &LaneCounters),
+    (got, cp): (&[Hit; 8], &LaneCounters),
+) {
     for k in 0..8 {
         assert!(
             want[k].node == got[k].node && want[k].t.to_bits() == got[k].t.to_bits(),
-            "{}: lane {k} of {rays:?} at stop {stop}: scalar {:?}, {} {:?}",
-            T::NAME,
+            "{name}: lane {k} of {rays:?} at stop {stop}: scalar {:?}, {name} {:?}",
             want[k],
-            T::NAME,
             got[k]
         );
     }
-    // Each lane pops exactly the scalar's nodes.
-    assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
+    assert_eq!(cs.per_lane, cp.per_lane, "{name}: per-lane visits differ for {rays:?}");
 }
 
 /// [`assert_same`] for secondary rays: per-lane origins and ends.
@@ -291,17 +301,7 @@ pub fn assert_same_secondary<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: 
     let mut cp = LaneCounters::default();
     let want = Scalar::trace_secondary(t, rays, stop, &mut cs);
     let got = T::trace_secondary(t, rays, stop, &mut cp);
-    for k in 0..8 {
-        assert!(
-            want[k].node == got[k].node && want[k].t.to_bits() == got[k].t.to_bits(),
-            "{}: lane {k} of {rays:?} at stop {stop}: scalar {:?}, {} {:?}",
-            T::NAME,
-            want[k],
-            T::NAME,
-            got[k]
-        );
-    }
-    assert_eq!(cs.per_lane, cp.per_lane, "{}: per-lane visits differ for {rays:?}", T::NAME);
+    assert_lanes_same(T::NAME, rays, stop, (&want, &cs), (&got, &cp));
     let occluded = T::occluded(t, rays, stop, &mut crate::traverse::NoCounters);
     let want_mask = (0..8).fold(0u8, |m, k| m | ((want[k].is_hit() as u8) << k));
     assert_eq!(occluded, want_mask, "{}: any-hit mask of {rays:?}", T::NAME);
