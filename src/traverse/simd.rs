@@ -25,6 +25,12 @@ pub fn lanes(v: f32x8) -> [f32; 8] {
     v.to_array()
 }
 
+/// Lane `k` of a vector in memory: one load, where [`lanes`] stores all eight.
+#[inline(always)]
+pub fn lane(v: &f32x8, k: usize) -> f32 {
+    bytemuck::cast_ref::<f32x8, [f32; 8]>(v)[k]
+}
+
 /// Lane `i` of `v`.
 #[inline(always)]
 pub fn lane_i(v: i32x8, i: u32) -> i32 {
