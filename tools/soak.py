@@ -96,13 +96,21 @@ def jump(rng, lo, size):
     return kind, eye, target
 
 
+def root_cube(svocast, model):
+    """The model's root cube (min corner, edge) from `svocast info --json`;
+    exits with svocast's own message if it cannot be read."""
+    try:
+        run = subprocess.run([svocast, "info", "--json", model], capture_output=True, text=True)
+    except OSError as e:
+        sys.exit(f"{svocast}: {e.strerror} (give the binary with --svocast)")
+    if run.returncode != 0:
+        sys.exit(run.stderr.strip() or f"{svocast} info {model}: exit {run.returncode}")
+    info = json.loads(run.stdout.strip().splitlines()[-1])
+    return info["root_min"], info["root_size"]
+
+
 def cmd_script(a):
-    info = json.loads(
-        subprocess.run([a.svocast, "info", "--json", a.model], check=True, capture_output=True, text=True)
-        .stdout.strip()
-        .splitlines()[-1]
-    )
-    lo, size = info["root_min"], info["root_size"]
+    lo, size = root_cube(a.svocast, a.model)
     rng = random.Random(a.seed)
     want = math.ceil(a.seconds * 1000 / a.frame_ms)
     lines = [
