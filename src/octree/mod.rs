@@ -56,6 +56,13 @@ impl NodeStore for Octree {
         true
     }
     #[inline(always)]
+    fn prefetch(&self, index: u32) {
+        if let (Some(n), Some(a)) = (self.nodes.get(index as usize), self.attrs.get(index as usize)) {
+            crate::util::prefetch::prefetch(n as *const _);
+            crate::util::prefetch::prefetch(a as *const _);
+        }
+    }
+    #[inline(always)]
     fn attributes(&self, index: u32) -> Attributes {
         self.attrs[index as usize]
     }

@@ -144,6 +144,11 @@ pub trait NodeStore: Sync {
     /// this is one page-table look-up; a traversal stops at a node whose
     /// children are not there (the deepest level that is, thesis 3.2.3).
     fn children_resident(&self, first_child: u32) -> bool;
+    /// A hint that the descriptor and attributes of `index`, a node whose
+    /// page is resident, will be read soon ([`crate::util::prefetch`]); it
+    /// changes nothing else.
+    #[inline(always)]
+    fn prefetch(&self, _index: u32) {}
     fn attributes(&self, index: u32) -> Attributes;
     fn root_cube(&self) -> RootCube;
     fn levels(&self) -> u32;

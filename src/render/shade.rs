@@ -53,6 +53,9 @@ impl Default for Shading {
     }
 }
 
+/// How many pixels ahead shading asks for a node's data.
+const PREFETCH_AHEAD: usize = 16;
+
 /// Shades `frame` into packed 0x00RRGGBB pixels, rows top to bottom.
 pub fn shade<S: NodeStore + ?Sized>(
     store: &S,
@@ -70,10 +73,21 @@ pub fn shade<S: NodeStore + ?Sized>(
     };
     let max_cost =
         if shading.view == View::Cost { frame.cost.iter().copied().max().unwrap_or(1).max(1) } else { 1 };
+    let reads_nodes = matches!(shading.view, View::Shaded | View::Normals);
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, px) in row.iter_mut().enumerate() {
             let p = y * w + x;
             let node = frame.index[p];
+            // A pixel's node is seldom in cache (a traversal never reads the
+            // nodes at its stop depth): asking for the one PREFETCH_AHEAD
+            // pixels on now overlaps the misses.
+            if reads_nodes {
+                if let Some(&ahead) = frame.index.get(p + PREFETCH_AHEAD) {
+                    if ahead != Hit::MISS_NODE {
+                        store.prefetch(ahead);
+                    }
+                }
+            }
             if shading.view == View::Cost {
                 *px = heat(frame.cost[p] as f32 / max_cost as f32);
                 continue;

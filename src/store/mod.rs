@@ -193,6 +193,32 @@ mod tests {
         }
     }
 
+    /// A prefetch hint is only a hint: for any index (resident, in a page not
+    /// loaded, past the last node) it reads nothing and panics nowhere, and
+    /// the nodes read after it are the same.
+    #[test]
+    fn prefetching_any_index_changes_nothing() {
+        use crate::octree::NodeStore;
+        let t = sample(5, 10);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        file::write(&t, &p, 16).unwrap();
+        let full = Loader::open_full(&p).unwrap().snapshot();
+        // Only the root's page resident: most indices are in pages not loaded.
+        let partial = Loader::open(&p, Some(3 * pages::page_bytes(16))).unwrap().snapshot();
+        let n = t.node_count() as u32;
+        for i in (0..n + 40).chain([u32::MAX - 1, u32::MAX]) {
+            full.prefetch(i);
+            partial.prefetch(i);
+            t.prefetch(i);
+        }
+        let before: Vec<_> = (0..n).map(|i| full.node(i)).collect();
+        for i in 0..n {
+            full.prefetch(i);
+            assert_eq!(full.node(i), before[i as usize]);
+        }
+    }
+
     #[test]
     fn damaged_link_tables_are_errors_not_panics() {
         let t = sample(5, 10);

@@ -67,6 +67,15 @@ impl<T: Copy + bytemuck::Zeroable> Pool<T> {
         unsafe { &*self.cells[i].get() }
     }
 
+    /// A prefetch hint for element `i` (nothing past the pool): it makes no
+    /// reference, so it is sound whatever the loader is doing to the slot.
+    #[inline(always)]
+    pub(crate) fn prefetch(&self, i: usize) {
+        if let Some(cell) = self.cells.get(i) {
+            crate::util::prefetch::prefetch(cell.get());
+        }
+    }
+
     /// The first `len` elements of `slot`, to read a page into.
     ///
     /// # Safety
@@ -127,6 +136,17 @@ impl NodeStore for Snapshot {
     #[inline(always)]
     fn node(&self, index: u32) -> Descriptor {
         *self.pools.nodes.get(self.address(index))
+    }
+    #[inline(always)]
+    fn prefetch(&self, index: u32) {
+        // A page not in this table gives an address past the pools (or in
+        // another page's slot): a useless hint, never a read.
+        let Some(&slot) = self.table.get((index >> self.shift) as usize) else {
+            return;
+        };
+        let at = ((slot as usize) << self.shift) | (index & ((1 << self.shift) - 1)) as usize;
+        self.pools.nodes.prefetch(at);
+        self.pools.attrs.prefetch(at);
     }
     #[inline(always)]
     fn children_resident(&self, first_child: u32) -> bool {

@@ -1,11 +1,13 @@
 //! Support code shared by the pipeline stages: Morton codes, atomic file output
-//! and its temporary files, defensive input reading, PFM images, timing statistics.
+//! and its temporary files, defensive input reading, PFM images, timing statistics,
+//! a cache prefetch hint.
 
 pub mod atomic;
 pub mod files;
 pub mod mem;
 pub mod morton;
 pub mod pfm;
+pub mod prefetch;
 pub mod stats;
 pub mod temp;
 
