@@ -391,6 +391,11 @@ fn messages_say_what_is_wrong_and_what_was_done() {
         ("--levels", "-1", "between 1 and 21"),
         ("--threads", "-2", "0 (one per core)"),
         ("--stop-depth", "-1", "0 or more"),
+        ("--lod", "-1", "positive finite factor"),
+        ("--lod", "NaN", "positive finite factor"),
+        ("--lod", "0", "positive finite factor"),
+        ("--lod", "inf", "positive finite factor"),
+        ("--lod", "fine", "expected a number"),
     ] {
         let o = svocast(&["render", flag, value, "-o", s(&png)]);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -409,6 +414,12 @@ fn messages_say_what_is_wrong_and_what_was_done() {
     ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(", 1 thread, 2 frames:"), "{err}");
+    // --lod alone is factor 1, in the JSON; a factor is the factor.
+    for (lod, want) in [(&[][..], None), (&["--lod"][..], Some(1.0)), (&["--lod", "2.5"][..], Some(2.5))] {
+        let o = svocast(&[&["render", "-o", s(&png), "--json"], lod, &small[..]].concat());
+        let j = json_last(&ok(&o));
+        assert_eq!(j["lod"].as_f64(), want, "{lod:?}");
+    }
     // A stop depth past the leaves is the leaves, and says so.
     let o = svocast(&[&["render", "-o", s(&png), "--json", "--stop-depth", "99"], &small[..]].concat());
     let j = json_last(&ok(&o));

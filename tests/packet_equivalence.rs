@@ -1,8 +1,8 @@
 //! Whole-image cross-check of the fast traversals against the scalar one: index
 //! and depth buffers must be equal byte for byte (`packet`, `packet-fast`) on the
 //! repository's models from several cameras, including one with the eye inside
-//! the model's root cube, with every leaf shape; `esvo` must hit the same node on
-//! all but a few pixels.
+//! the model's root cube, with every leaf shape, with and without level of
+//! detail (`--lod`); `esvo` must hit the same node on all but a few pixels.
 //! The full dragon at 10 levels runs when `$SVOCAST_DRAGON` names it.
 mod common;
 
@@ -35,7 +35,15 @@ fn cameras(t: &Octree, (w, h): (u32, u32)) -> Vec<Camera> {
 }
 
 fn assert_frames_equal(algo: Algo, leaf: Leaf, name: &str, t: &Octree, cameras: &[Camera]) {
-    let targets = Targets { leaf, ..Targets::default() };
+    assert_frames_equal_at(algo, Targets { leaf, ..Targets::default() }, name, t, cameras);
+    // Level of detail (a factor that stops most rays a level or two above
+    // the leaves here) on the framed and an oblique view, for time.
+    let targets = Targets { leaf, lod: 2.5, ..Targets::default() };
+    assert_frames_equal_at(algo, targets, name, t, &cameras[..cameras.len().min(2)]);
+}
+
+fn assert_frames_equal_at(algo: Algo, targets: Targets, name: &str, t: &Octree, cameras: &[Camera]) {
+    let leaf = targets.leaf;
     for (i, cam) in cameras.iter().enumerate() {
         for stop in [t.levels, t.levels - 3] {
             let (mut want, mut got) = (Frame::default(), Frame::default());
@@ -47,9 +55,10 @@ fn assert_frames_equal(algo: Algo, leaf: Leaf, name: &str, t: &Octree, cameras: 
             });
             if let Some(p) = bad {
                 panic!(
-                    "{name}, camera {i}, stop {stop}, {} ({} leaves): pixel {p} scalar ({}, {:e}) vs ({}, {:e})",
+                    "{name}, camera {i}, stop {stop}, {} ({} leaves, lod {}): pixel {p} scalar ({}, {:e}) vs ({}, {:e})",
                     algo.name(),
                     leaf.name(),
+                    targets.lod,
                     want.index[p],
                     want.depth[p],
                     got.index[p],
@@ -64,8 +73,8 @@ fn assert_frames_equal(algo: Algo, leaf: Leaf, name: &str, t: &Octree, cameras: 
 /// (the traversal's unit tests enumerate these ties against an f64 reference),
 /// so whole images may differ on a few pixels; where the node is the same, so
 /// is the distance, to f32 precision.
-fn assert_esvo_close(leaf: Leaf, name: &str, t: &Octree, cam: &Camera) {
-    let targets = Targets { leaf, ..Targets::default() };
+fn assert_esvo_close(targets: Targets, name: &str, t: &Octree, cam: &Camera) {
+    let leaf = targets.leaf;
     let (mut s, mut e) = (Frame::default(), Frame::default());
     trace_frame(Algo::Scalar, t, cam, t.levels, targets, &mut s);
     trace_frame(Algo::Esvo, t, cam, t.levels, targets, &mut e);
@@ -98,8 +107,54 @@ fn all_traversals(name: &str, t: &Octree, size: (u32, u32)) {
     for &leaf in Leaf::ALL {
         assert_frames_equal(Algo::Packet, leaf, name, t, &cams);
         assert_frames_equal(Algo::PacketFast, leaf, name, t, &cams);
-        assert_esvo_close(leaf, name, t, &cams[0]);
+        for lod in [0.0, 2.5] {
+            assert_esvo_close(Targets { leaf, lod, ..Targets::default() }, name, t, &cams[0]);
+        }
     }
+}
+
+/// A cone far narrower than a leaf's pixel never stops a ray early: every
+/// traversal's image is its image without level of detail, bit for bit.
+#[test]
+fn a_tiny_lod_factor_is_no_lod() {
+    let t = tree(&common::bunny(), 8);
+    let cams = cameras(&t, (160, 120));
+    for &algo in Algo::ALL {
+        for &leaf in Leaf::ALL {
+            for cam in &cams[..2] {
+                let (mut off, mut tiny) = (Frame::default(), Frame::default());
+                trace_frame(algo, &t, cam, t.levels, Targets { leaf, ..Targets::default() }, &mut off);
+                let targets = Targets { leaf, lod: 1e-6, ..Targets::default() };
+                trace_frame(algo, &t, cam, t.levels, targets, &mut tiny);
+                assert!(off.hit_pixels() > 0);
+                assert_eq!(off.index, tiny.index, "{} {}", algo.name(), leaf.name());
+                let bits = |f: &Frame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&off), bits(&tiny), "{} {}", algo.name(), leaf.name());
+            }
+        }
+    }
+}
+
+/// Level of detail stops rays above the leaves: with a factor of 2.5 the
+/// framed bunny's pixels hit nodes of more than one depth, none deeper than
+/// without it, and fewer nodes are visited.
+#[test]
+fn lod_stops_rays_above_the_leaves() {
+    let t = tree(&common::bunny(), 9);
+    let cam = Camera::framing(&t.root, 160, 120);
+    let depths = |lod: f32| {
+        let mut f = Frame::default();
+        let targets = Targets { lod, cost: true, ..Targets::default() };
+        trace_frame(Algo::PacketFast, &t, &cam, t.levels, targets, &mut f);
+        let cells = t.cells();
+        let d: Vec<u32> = f.index.iter().filter(|&&i| i != u32::MAX).map(|&i| cells[i as usize].0).collect();
+        (d, f.cost.iter().map(|&c| c as u64).sum::<u64>())
+    };
+    let ((full, full_cost), (lod, lod_cost)) = (depths(0.0), depths(2.5));
+    assert!(full.iter().all(|&d| d == t.levels));
+    assert!(lod.iter().all(|&d| d <= t.levels));
+    assert!(lod.iter().any(|&d| d < t.levels), "no ray stopped above the leaves");
+    assert!(lod_cost < full_cost, "{lod_cost} visits with lod, {full_cost} without");
 }
 
 #[test]

@@ -654,7 +654,7 @@ fn closed_meshes_with_plane_leaves_are_never_leaked_through() {
         }
         total += dirs.len();
         for chunk in dirs.chunks(8) {
-            let mut rays = RayPacket { origin: o, dirs: [Vec3::X; 8], valid: 0 };
+            let mut rays = RayPacket::new(o, [Vec3::X; 8], 0);
             for (k, &d) in chunk.iter().enumerate() {
                 rays.dirs[k] = d;
                 rays.valid |= 1 << k;

@@ -177,6 +177,18 @@ fn real<T: std::str::FromStr + Into<f64> + Copy>(
     }
 }
 
+/// `--lod`: the factor on a pixel's footprint, a positive finite number.
+pub(crate) fn parse_lod(s: &str) -> Result<f32, String> {
+    let rule =
+        "must be a positive finite factor on the pixel's footprint (1: a node no larger than its pixel)";
+    let v = s.trim().parse::<f32>().map_err(|_| format!("expected a number (the factor), got '{s}'"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(rule.into())
+    }
+}
+
 /// `--memory-budget`: megabytes, more than 0.
 pub(crate) fn parse_megabytes(s: &str) -> Result<f64, String> {
     real(s, "MB", |v| v > 0.0, "must be a positive number of MB")

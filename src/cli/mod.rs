@@ -288,6 +288,7 @@ pub(crate) struct SceneFlags<'a> {
     pub(crate) levels: &'a mut Option<u32>,
     pub(crate) method: &'a mut Option<MethodArg>,
     pub(crate) stop_depth: &'a mut Option<u32>,
+    pub(crate) lod: &'a mut Option<f32>,
     pub(crate) algo: &'a mut Option<svocast::traverse::Algo>,
     pub(crate) leaf: &'a mut Option<svocast::traverse::Leaf>,
     pub(crate) width: &'a mut u32,
@@ -325,6 +326,9 @@ pub(crate) fn apply_scene(s: &svocast::scene::Scene, given: &[String], f: SceneF
     }
     if not("stop_depth") && s.stop_depth.is_some() {
         *f.stop_depth = s.stop_depth;
+    }
+    if not("lod") && s.lod.is_some() {
+        *f.lod = s.lod;
     }
     if not("algo") && s.algo.is_some() {
         *f.algo = s.algo;

@@ -1,7 +1,7 @@
 //! `svocast render`: trace frames, shade, write the PNG and the raw targets.
 
 use super::args::{
-    algo_parser, check_input, check_output_not_input, leaf_parser, parse_count, parse_levels,
+    algo_parser, check_input, check_output_not_input, leaf_parser, parse_count, parse_levels, parse_lod,
     parse_megabytes, parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
@@ -102,6 +102,13 @@ pub(crate) struct RenderArgs {
     /// Depth at which rays stop, 0 (the root cube) to the leaves [default: the leaves].
     #[arg(long, value_name = "D", value_parser = parse_count, allow_negative_numbers = true)]
     pub(crate) stop_depth: Option<u32>,
+    /// Level of detail per pixel: a ray stops at the first node no larger
+    /// than FACTOR × its pixel's footprint where it enters the node (a ray
+    /// cone, as ESVO does), hit as a cube unless it is a leaf; FACTOR above 1
+    /// is coarser, below 1 finer [default FACTOR: 1]. --stop-depth still
+    /// applies (whichever comes first); shadow and AO rays keep the stop depth.
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1", value_parser = parse_lod, allow_negative_numbers = true)]
+    pub(crate) lod: Option<f32>,
     /// Traversal algorithm [default: packet-fast].
     #[arg(long, value_parser = algo_parser())]
     pub(crate) algo: Option<Algo>,
@@ -205,6 +212,7 @@ fn apply_scene(a: &mut RenderArgs, s: &Scene, given: &[String]) {
         levels: &mut a.levels,
         method: &mut a.method,
         stop_depth: &mut a.stop_depth,
+        lod: &mut a.lod,
         algo: &mut a.algo,
         leaf: &mut a.leaf,
         width: &mut a.width,
@@ -287,6 +295,7 @@ fn render<S: NodeStore>(
         depth: a.depth_out.is_some() || view.needs_depth(),
         cost: a.stats || view.needs_cost(),
         leaf,
+        lod: a.lod.unwrap_or(0.0),
     };
 
     let mut frame = Frame::default();
@@ -352,12 +361,13 @@ fn render<S: NodeStore>(
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
     eprintln!(
-        "{name}: {}x{} {} rays, {} ({} leaves) at stop depth {stop}/{levels}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        "{name}: {}x{} {} rays, {} ({} leaves) at stop depth {stop}/{levels}{}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
         a.width,
         a.height,
         rays,
         algo.name(),
         leaf.name(),
+        a.lod.map(|f| format!(" with level of detail x{f}")).unwrap_or_default(),
         plural(threads, "thread"),
         plural(a.frames, "frame"),
         rays / median / 1e3,
@@ -398,14 +408,14 @@ fn render<S: NodeStore>(
     }
     let comparison = match (&a.compare_mesh, scene) {
         (Some(mesh), Some(s)) => {
-            Some(compare(mesh, s, store, &camera, stop, algo, leaf, &frame, &buffers, pool)?)
+            Some(compare(mesh, s, store, &camera, stop, algo, targets, &frame, &buffers, pool)?)
         }
         _ => None,
     };
     if a.json {
         let mut j = serde_json::json!({
             "input": name, "algo": algo.name(), "leaf": leaf.name(), "width": a.width, "height": a.height,
-            "threads": threads, "frames": a.frames, "levels": levels, "stop_depth": stop,
+            "threads": threads, "frames": a.frames, "levels": levels, "stop_depth": stop, "lod": a.lod,
             "best_ms": best, "median_ms": median, "frame_ms": ms,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
@@ -446,7 +456,7 @@ fn compare<S: NodeStore>(
     camera: &svocast::render::Camera,
     stop: u32,
     algo: Algo,
-    leaf: Leaf,
+    targets: Targets,
     frame: &Frame,
     buffers: &EffectBuffers,
     pool: &rayon::ThreadPool,
@@ -465,7 +475,7 @@ fn compare<S: NodeStore>(
             _ => {
                 let mut f = Frame::default();
                 let mut b = EffectBuffers::default();
-                let targets = Targets { depth: true, cost: false, leaf };
+                let targets = Targets { depth: true, cost: false, ..targets };
                 let spec = FrameSpec { algo, camera, stop_depth: stop, lighting: &lighting, targets };
                 trace_scene(store, &spec, &mut f, &mut b);
                 owned = f;

@@ -1,8 +1,8 @@
 //! `svocast view`: the interactive viewer over an .svo, a mesh or the bundled model.
 
 use super::args::{
-    algo_parser, check_input, leaf_parser, parse_count, parse_levels, parse_megabytes, parse_seconds,
-    parse_side, parse_threads, CameraArgs,
+    algo_parser, check_input, leaf_parser, parse_count, parse_levels, parse_lod, parse_megabytes,
+    parse_seconds, parse_side, parse_threads, CameraArgs,
 };
 use super::{is_svo, load_coarse, load_input, mesh_settings, stop_depth, threads, MethodArg, INPUT};
 use anyhow::{bail, Context, Result};
@@ -42,6 +42,11 @@ pub(crate) struct ViewArgs {
     /// Start at this stop depth with automatic level of detail off.
     #[arg(long, value_name = "D", value_parser = parse_count, allow_negative_numbers = true)]
     stop_depth: Option<u32>,
+    /// The automatic level of detail's factor on a pixel's footprint: a ray
+    /// stops at the first node no larger than FACTOR × its pixel where it
+    /// enters it, as `render --lod` [default: 1; key L toggles it].
+    #[arg(long, value_name = "FACTOR", value_parser = parse_lod, allow_negative_numbers = true)]
+    lod: Option<f32>,
     /// Traversal algorithm to start with [default: packet-fast; T cycles].
     #[arg(long, value_parser = algo_parser())]
     algo: Option<Algo>,
@@ -97,6 +102,7 @@ fn apply_scene(a: &mut ViewArgs, s: &Scene, given: &[String]) {
         levels: &mut a.levels,
         method: &mut a.method,
         stop_depth: &mut a.stop_depth,
+        lod: &mut a.lod,
         algo: &mut a.algo,
         leaf: &mut a.leaf,
         width: &mut a.width,
@@ -148,6 +154,7 @@ pub(crate) fn run(mut a: ViewArgs, given: &[String]) -> Result<()> {
         camera: Some(camera),
         algo: a.algo,
         leaf: a.leaf.unwrap_or_default(),
+        lod: a.lod.unwrap_or(1.0),
         script,
         frame_log: a.frame_log.clone(),
         fixed_step: a.fixed_step,

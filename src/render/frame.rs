@@ -13,18 +13,34 @@ use rayon::prelude::*;
 /// them. The index buffer is always written (the shader reads it); the depth
 /// buffer only when something consumes it, so a frame whose depth nobody reads
 /// pays nothing for it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Targets {
     pub depth: bool,
     /// Per-pixel node-visit counts (the traversal-cost view, lane statistics).
     pub cost: bool,
     /// What a ray hits in a leaf (`--leaf`); the depth is that hit's.
     pub leaf: Leaf,
+    /// Level of detail per pixel (`--lod`): a ray stops at the first node no
+    /// larger than `lod` × its pixel's footprint where it enters the node
+    /// (the camera's cone, [`Camera::pixel_footprint`]); 0 turns it off.
+    pub lod: f32,
 }
 
 impl Default for Targets {
     fn default() -> Self {
-        Targets { depth: true, cost: false, leaf: Leaf::Cube }
+        Targets { depth: true, cost: false, leaf: Leaf::Cube, lod: 0.0 }
+    }
+}
+
+impl Targets {
+    /// The primary rays' cone ([`RayPacket::lod`]) for `camera`: the factor
+    /// times the pixel's footprint at unit distance.
+    pub fn lod_cone(&self, camera: &Camera) -> f32 {
+        if self.lod > 0.0 {
+            self.lod * camera.pixel_footprint(1.0)
+        } else {
+            0.0
+        }
     }
 }
 
@@ -148,6 +164,7 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
     frame.depth.resize(if targets.depth { n } else { 0 }, 0.0);
     frame.cost.resize(if targets.cost { n } else { 0 }, 0);
     let tile = (w * TILE_ROWS) as usize;
+    let lod = targets.lod_cone(camera);
     let depth_chunks: Box<dyn Iterator<Item = &mut [f32]> + Send> = if targets.depth {
         Box::new(frame.depth.chunks_mut(tile))
     } else {
@@ -165,12 +182,13 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
         .into_par_iter()
         .map(|(ti, (index, (depth, cost)))| {
             let y0 = ti as u32 * TILE_ROWS;
+            let stop = (stop_depth, lod);
             if targets.cost {
                 let mut c = LaneCounters::default();
-                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut c);
+                trace_tile::<T, L, S, _>(store, camera, stop, y0, index, depth, cost, &mut c);
                 c
             } else {
-                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut NoCounters);
+                trace_tile::<T, L, S, _>(store, camera, stop, y0, index, depth, cost, &mut NoCounters);
                 LaneCounters::default()
             }
         })
@@ -209,7 +227,7 @@ impl<C: Counters> Counters for PixelCounters<'_, C> {
 fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     camera: &Camera,
-    stop_depth: u32,
+    (stop_depth, lod): (u32, f32),
     y0: u32,
     index: &mut [u32],
     depth: &mut [f32],
@@ -220,7 +238,7 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let rows = (index.len() as u32) / w;
     for by in (0..rows).step_by(2) {
         for bx in (0..w).step_by(4) {
-            let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0 };
+            let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0, lod };
             for k in 0..8u32 {
                 let (x, y) = (bx + (k & 3), by + (k >> 2));
                 if x < w && y < rows {

@@ -45,6 +45,8 @@ pub struct Scene {
     pub levels: Option<u32>,
     pub method: Option<Method>,
     pub stop_depth: Option<u32>,
+    /// Level of detail per pixel, the factor on the pixel's footprint (`--lod`).
+    pub lod: Option<f32>,
     pub algo: Option<Algo>,
     /// The leaf shape primary rays hit (`--leaf`).
     pub leaf: Option<Leaf>,
@@ -278,6 +280,7 @@ impl Scene {
                 MethodName::Subdivide => Method::Subdivide,
             }),
             stop_depth: raw.stop_depth,
+            lod: raw.lod.map(|l| l.0),
             algo,
             leaf,
             camera,
@@ -369,6 +372,7 @@ struct RawScene {
     levels: Option<Spanned<Levels>>,
     method: Option<Spanned<MethodName>>,
     stop_depth: Option<u32>,
+    lod: Option<Positive>,
     algo: Option<Spanned<String>>,
     leaf: Option<Spanned<String>>,
     ambient: Option<Unit>,

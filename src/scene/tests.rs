@@ -67,6 +67,8 @@ fn an_empty_scene_has_no_effects_and_an_absolute_model_stays() {
     let s = parse("model = \"/data/m.obj\"\nlevels = 7\nmethod = \"subdivide\"\nalgo = \"scalar\"").unwrap();
     assert_eq!(s.model.as_deref(), Some(Path::new("/data/m.obj")));
     assert_eq!((s.levels, s.method, s.algo), (Some(7), Some(Method::Subdivide), Some(Algo::Scalar)));
+    assert_eq!(s.lod, None);
+    assert_eq!(parse("lod = 1.5").unwrap().lod, Some(1.5));
 }
 
 #[test]
@@ -101,6 +103,8 @@ fn errors_name_the_line_and_the_key() {
     assert_eq!((line, key.as_str()), (3, "ambient_occlusion.radius"));
     let (_, key, msg) = err("[ambient_occlusion]\nsamples = 4\n");
     assert!(key.starts_with("ambient_occlusion") && msg.contains("radius"), "{key}: {msg}");
+    let (line, key, msg) = err("\nlod = -1\n");
+    assert_eq!((line, key.as_str()), (2, "lod"), "{msg}");
     let (line, key, _) = err("colour = 3\n");
     assert_eq!((line, key.as_str()), (1, "colour"));
 }

@@ -81,7 +81,32 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
-    trace::<false, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, counters)
+    trace_ray_lod::<L, S, C>(store, origin, dir, stop_depth, 0.0, counters)
+}
+
+/// [`trace_ray_shaped`] with level of detail (see
+/// [`scalar::trace_ray_lod`](super::scalar::trace_ray_lod)), tested in this
+/// frame: a child of edge 2^−depth (the root's is 1) entered at parameter
+/// s stops the ray where 2^−depth ≤ lod·s0 + lod·s (the footprint
+/// lod·(s0 + s)·size over the size), ESVO's own `tc_max·ray_size_coef +
+/// ray_size_bias ≥ scale_exp2` at the cell's entry rather than its exit. The
+/// other traversals decide on their voxel-space segment, so where the
+/// footprint is within rounding of the node's edge the two may differ by a
+/// level (a tie the cross-checks enumerate).
+#[inline]
+pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    lod: f32,
+    counters: &mut C,
+) -> Hit {
+    if lod > 0.0 {
+        trace::<false, true, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, lod, counters)
+    } else {
+        trace::<false, false, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, 0.0, counters)
+    }
 }
 
 /// Traces one secondary ray as far as world distance `t_max`: a node entered
@@ -96,20 +121,21 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
     counters: &mut C,
 ) -> Hit {
     // Secondary rays see leaves as cubes, as in the other traversals.
-    trace::<true, super::Cube, S, C>(store, origin, dir, t_max, stop_depth, counters)
+    trace::<true, false, super::Cube, S, C>(store, origin, dir, t_max, stop_depth, 0.0, counters)
 }
 
 /// The walk, leaves hit as shape `L`; without `BOUNDED` the checks against
-/// `t_end` compile away.
+/// `t_end` compile away, and without `LOD` the level-of-detail test.
 // Per-axis loops index several arrays (p, coef, pos, tc) by the same axis.
-#[allow(clippy::needless_range_loop)]
+#[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
 #[inline(always)]
-fn trace<const BOUNDED: bool, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace<const BOUNDED: bool, const LOD: bool, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     origin: Vec3,
     dir: Vec3,
     t_end: f32,
     stop_depth: u32,
+    lod: f32,
     counters: &mut C,
 ) -> Hit {
     // A hit entered past the end of a bounded ray is no hit.
@@ -128,7 +154,12 @@ fn trace<const BOUNDED: bool, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     if stop_depth == 0 {
         return bound(Hit { node: 0, t: world(0.0) });
     }
+    // The level-of-detail line in this frame: edge ≤ lod_bias + lod · s.
+    let lod_bias = lod * s0;
     let root = store.node(0);
+    if LOD && !root.is_leaf() && 1.0 <= lod_bias {
+        return bound(Hit { node: 0, t: world(0.0) });
+    }
     if root.is_leaf() {
         if L::IS_CUBE {
             return bound(Hit { node: 0, t: world(0.0) });
@@ -186,7 +217,7 @@ fn trace<const BOUNDED: bool, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
                 }
                 let child = pd.child(slot);
                 counters.visit(1);
-                let at_stop = S_MAX - scale >= stop_depth;
+                let at_stop = S_MAX - scale >= stop_depth || (LOD && scale_exp2 <= lod_bias + lod * t_min);
                 if at_stop && L::IS_CUBE {
                     return bound(Hit { node: child, t: world(t_min) });
                 }
@@ -311,7 +342,8 @@ impl Traversal for Esvo {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
+        let lod = rays.lod;
+        super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
@@ -331,7 +363,7 @@ mod tests {
     use crate::traverse::reference::Reference;
     use crate::traverse::scalar::Scalar;
     use crate::traverse::testing::*;
-    use crate::traverse::trace_one;
+    use crate::traverse::{trace_one, trace_one_lod, Cube};
 
     /// Why ESVO and the thesis's traversal may return different nodes for a ray:
     /// both answers are right and the geometry does not decide between them.
@@ -365,6 +397,12 @@ mod tests {
         /// (the reference sides with Scalar). Found by the 10⁸-ray run: 3 rays in
         /// about 3·10⁷.
         BelowEsvoPrecision,
+        /// With level of detail: the pixel's footprint where the ray enters
+        /// a node is within rounding of the node's edge. ESVO computes the
+        /// entry distance in its own frame, so it may stop a level above or
+        /// below Scalar; Scalar with the cone 10⁻⁴ (plus the distance
+        /// tolerance) wider or narrower stops where ESVO does.
+        LodBoundary,
     }
 
     #[derive(Debug, Default)]
@@ -383,9 +421,14 @@ mod tests {
         c.fract() == 0.0
     }
 
+    /// The ties of [`Tie`]; with level of detail (`lod` > 0, the rays'
+    /// cone) the reference, which knows only the stop depth, is not asked:
+    /// [`lod_tie`] judges the two hits from the cells themselves.
+    #[allow(clippy::too_many_arguments)]
     fn classify(
         t: &Octree,
         stop: u32,
+        lod: (f32, &[(u32, [u32; 3])]),
         reference: &Reference,
         o: Vec3,
         d: Vec3,
@@ -394,13 +437,20 @@ mod tests {
     ) -> Option<Tie> {
         let root = t.root;
         let tol = tolerance(&root, o, d);
-        let v = reference.verdict(o.as_dvec3(), d.as_dvec3(), tol);
-        if v.accepts(e.node, e.t, tol) && v.accepts(s.node, s.t, tol) {
-            if (e.t as f64 - s.t as f64).abs() <= tol {
-                return Some(Tie::SameEntry);
+        let (lod, cells) = lod;
+        if lod > 0.0 {
+            if let Some(tie) = lod_tie(t, stop, lod, cells, o, d, e, s, tol) {
+                return Some(tie);
             }
-            if (e.t.min(s.t) as f64) < v.first_solid - tol {
-                return Some(Tie::Graze);
+        } else {
+            let v = reference.verdict(o.as_dvec3(), d.as_dvec3(), tol);
+            if v.accepts(e.node, e.t, tol) && v.accepts(s.node, s.t, tol) {
+                if (e.t as f64 - s.t as f64).abs() <= tol {
+                    return Some(Tie::SameEntry);
+                }
+                if (e.t.min(s.t) as f64) < v.first_solid - tol {
+                    return Some(Tie::Graze);
+                }
             }
         }
         let mut nudged = o;
@@ -412,7 +462,7 @@ mod tests {
                 nudged[k] += (1e-3 * leaf).copysign(d[k]);
             }
         }
-        if in_plane && trace_one::<Scalar, _>(t, nudged, d, stop).node == e.node {
+        if in_plane && trace_one_lod::<Scalar, Cube, _>(t, nudged, d, stop, lod).node == e.node {
             return Some(Tie::InPlane);
         }
         let cells = (1u64 << t.levels) as f64;
@@ -429,12 +479,72 @@ mod tests {
         None
     }
 
+    /// With level of detail, the ties between two hits: [`Tie::LodBoundary`];
+    /// [`Tie::SameEntry`] where both enter their nodes at one distance;
+    /// [`Tie::Graze`] where the ray's path through a cell hit has no length
+    /// (within `tol`): with level of detail a grazed inner node that holds
+    /// anything is a hit, so a graze decides hit or miss more often.
+    #[allow(clippy::too_many_arguments)]
+    fn lod_tie(
+        t: &Octree,
+        stop: u32,
+        lod: f32,
+        cells: &[(u32, [u32; 3])],
+        o: Vec3,
+        d: Vec3,
+        e: Hit,
+        s: Hit,
+        tol: f64,
+    ) -> Option<Tie> {
+        let near = e.t.min(s.t) as f64;
+        let eps = (1e-4 + tol / near.max(t.root.size as f64)) as f32;
+        let scalar = |f: f32| trace_one_lod::<Scalar, Cube, _>(t, o, d, stop, lod * f).node;
+        if scalar(1.0 + eps) == e.node || scalar(1.0 - eps) == e.node {
+            return Some(Tie::LodBoundary);
+        }
+        if e.is_hit() && s.is_hit() && (e.t as f64 - s.t as f64).abs() <= tol {
+            return Some(Tie::SameEntry);
+        }
+        let path = |h: Hit| {
+            let (depth, c) = cells[h.node as usize];
+            let edge = t.root.size as f64 / (1u64 << depth) as f64;
+            // The ray from its origin on.
+            let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+            for k in 0..3 {
+                let lo = t.root.min[k] as f64 + c[k] as f64 * edge;
+                let (ok, dk) = (o[k] as f64, d[k] as f64);
+                if dk == 0.0 {
+                    if ok < lo || ok > lo + edge {
+                        return 0.0;
+                    }
+                } else {
+                    let (ta, tb) = ((lo - ok) / dk, (lo + edge - ok) / dk);
+                    t0 = t0.max(ta.min(tb));
+                    t1 = t1.min(ta.max(tb));
+                }
+            }
+            (t1 - t0).max(0.0)
+        };
+        // A cell the ray only touches (a miss on the other side: ESVO's
+        // simultaneous step skips a cell Scalar touches, or the other way).
+        if [e, s].iter().any(|&h| h.is_hit() && path(h) <= tol) {
+            return Some(Tie::Graze);
+        }
+        None
+    }
+
     fn compare(t: &Octree, stop: u32, rays: &[(Vec3, Vec3)], out: &mut Comparison) {
+        compare_lod(t, stop, 0.0, rays, out)
+    }
+
+    /// [`compare`] with level of detail: the cone `lod` on every ray.
+    fn compare_lod(t: &Octree, stop: u32, lod: f32, rays: &[(Vec3, Vec3)], out: &mut Comparison) {
         let reference = Reference::new(t, stop);
+        let cells = if lod > 0.0 { t.cells() } else { Vec::new() };
         for &(o, d) in rays {
             out.rays += 1;
-            let e = trace_one::<Esvo, _>(t, o, d, stop);
-            let s = trace_one::<Scalar, _>(t, o, d, stop);
+            let e = trace_one_lod::<Esvo, Cube, _>(t, o, d, stop, lod);
+            let s = trace_one_lod::<Scalar, Cube, _>(t, o, d, stop, lod);
             if e.node == s.node {
                 out.same += 1;
                 if s.is_hit() {
@@ -449,7 +559,7 @@ mod tests {
                 }
                 continue;
             }
-            match classify(t, stop, &reference, o, d, e, s) {
+            match classify(t, stop, (lod, &cells), &reference, o, d, e, s) {
                 Some(tie) => *out.ties.entry(format!("{tie:?}")).or_default() += 1,
                 None => out.bad.push(format!("{o} {d}: esvo {e:?}, scalar {s:?}")),
             }
@@ -518,7 +628,10 @@ mod tests {
         let tol = tolerance(&root, o, d);
         let v = Reference::new(t, 3).verdict(o.as_dvec3(), d.as_dvec3(), tol);
         assert!(v.accepts(s.node, s.t, tol) && !v.accepts(e.node, e.t, tol));
-        assert_eq!(classify(t, 3, &Reference::new(t, 3), o, d, e, s), Some(Tie::BelowEsvoPrecision));
+        assert_eq!(
+            classify(t, 3, (0.0, &[]), &Reference::new(t, 3), o, d, e, s),
+            Some(Tie::BelowEsvoPrecision)
+        );
     }
 
     #[test]
@@ -534,6 +647,28 @@ mod tests {
             compare(&t, levels / 2, &rays[..5000], &mut c);
         }
         assert_clean(&c, "hard rays");
+    }
+
+    /// Level of detail at random cones: random rays stop at Scalar's node
+    /// but for the enumerated ties (footprints within rounding of an edge,
+    /// most of them), hard rays but for ties.
+    #[test]
+    fn rays_with_lod_hit_the_same_nodes_as_scalar_but_for_ties() {
+        let mut rng = Rng(17);
+        let (mut random, mut hard) = (Comparison::default(), Comparison::default());
+        for (i, &levels) in [3u32, 5, 6, 8].iter().enumerate() {
+            let root = random_root(&mut rng);
+            let t = random_tree(&mut rng, root, levels, 12, 1 + i as u32 % 2);
+            for _ in 0..4 {
+                let lod = random_lod(&mut rng, levels);
+                let stop = if rng.below(3) == 0 { 1 + rng.below(levels as u64) as u32 } else { levels };
+                compare_lod(&t, stop, lod, &random_rays(&mut rng, &root, 2500), &mut random);
+                compare_lod(&t, stop, lod, &hard_rays(&mut rng, &root, levels, 2500), &mut hard);
+            }
+        }
+        assert_clean(&random, "random rays with lod");
+        assert_clean(&hard, "hard rays with lod");
+        assert!(random.same as f64 >= 0.999 * random.rays as f64, "{random:?}");
     }
 
     #[test]
@@ -619,12 +754,11 @@ mod tests {
         }
     }
 
-    /// The whole bunny image at 9 levels: every pixel the same node as Scalar,
-    /// or a tie the reference accepts.
+    /// The whole bunny image at 9 levels, with and without level of detail:
+    /// every pixel the same node as Scalar, or an enumerated tie.
     #[test]
     fn bunny_frames_match_scalar_but_for_ties() {
-        use crate::render::{trace_frame, Camera, Frame, Targets};
-        use crate::traverse::Algo;
+        use crate::render::{Camera, Targets};
         let mesh = crate::mesh::Mesh::bundled();
         let opts = crate::voxelize::Options {
             levels: 9,
@@ -633,10 +767,27 @@ mod tests {
         };
         let t = Octree::from_mesh(&mesh, &opts).unwrap();
         let camera = Camera::framing(&t.root, 640, 480);
+        let cells = t.cells();
+        // Pixels here are about a leaf: a factor of 4 stops rays two levels up.
+        for lod in [0.0, 4.0] {
+            let targets = Targets { lod, ..Targets::default() };
+            bunny_frame_matches_scalar_but_for_ties(&t, &camera, targets, &cells);
+        }
+    }
+
+    fn bunny_frame_matches_scalar_but_for_ties(
+        t: &Octree,
+        camera: &crate::render::Camera,
+        targets: crate::render::Targets,
+        cells: &[(u32, [u32; 3])],
+    ) {
+        use crate::render::{trace_frame, Frame};
+        use crate::traverse::Algo;
         let (mut fe, mut fs) = (Frame::default(), Frame::default());
-        trace_frame(Algo::Esvo, &t, &camera, t.levels, Targets::default(), &mut fe);
-        trace_frame(Algo::Scalar, &t, &camera, t.levels, Targets::default(), &mut fs);
-        let reference = Reference::new(&t, t.levels);
+        trace_frame(Algo::Esvo, t, camera, t.levels, targets, &mut fe);
+        trace_frame(Algo::Scalar, t, camera, t.levels, targets, &mut fs);
+        let lod = (targets.lod_cone(camera), cells);
+        let reference = Reference::new(t, t.levels);
         let (mut same, mut ties, mut bad) = (0usize, Vec::new(), Vec::new());
         for p in 0..fe.index.len() {
             let e = Hit { node: fe.index[p], t: fe.depth[p] };
@@ -646,14 +797,15 @@ mod tests {
                 continue;
             }
             let d = camera.ray_dir(p as u32 % camera.width, p as u32 / camera.width);
-            match classify(&t, t.levels, &reference, camera.eye, d, e, s) {
+            match classify(t, t.levels, lod, &reference, camera.eye, d, e, s) {
                 Some(tie) => ties.push(tie),
                 None => bad.push((p, e, s)),
             }
         }
         let frac = same as f64 / fe.index.len() as f64;
         eprintln!(
-            "bunny 640x480 at 9 levels: {same} of {} pixels the same node ({:.4} %), ties {ties:?}",
+            "bunny 640x480 at 9 levels, lod {}: {same} of {} pixels the same node ({:.4} %), ties {ties:?}",
+            targets.lod,
             fe.index.len(),
             100.0 * frac
         );
@@ -663,7 +815,8 @@ mod tests {
     }
 
     /// Issue 15's 10⁸ rays: `packet` and `packet-fast` bit for bit against
-    /// `scalar` (node, distance, per-lane visits), on partly resident trees, and
+    /// `scalar` (node, distance, per-lane visits; a quarter of the packets
+    /// again with level of detail at a random cone), on partly resident trees, and
     /// `esvo` node for node but for its enumerated ties, over `SVOCAST_RAYS` rays
     /// (default 10⁷; `.ci/run` runs the default) of hard packets (rays missing the
     /// root, ±0 axis-parallel rays, rays in splitting planes, lattice diagonals,
@@ -695,11 +848,17 @@ mod tests {
                         1 => coherent(hard_packet(&mut rng, &root, levels)),
                         _ => {
                             let origin = root.center() + rng.dir() * root.size * (0.2 + 2.0 * rng.f32());
-                            RayPacket { origin, dirs: [0; 8].map(|_| rng.dir()), valid: 0xFF }
+                            RayPacket::new(origin, [0; 8].map(|_| rng.dir()), 0xFF)
                         }
                     };
                     assert_same::<Packet>(&partial, &rays, stop);
                     assert_same::<PacketFast>(&partial, &rays, stop);
+                    if j % 4 == 3 {
+                        // Level of detail at a random cone on a quarter.
+                        let rays = RayPacket { lod: random_lod(&mut rng, levels), ..rays };
+                        assert_same::<Packet>(&partial, &rays, stop);
+                        assert_same::<PacketFast>(&partial, &rays, stop);
+                    }
                     if stop == levels {
                         lanes.extend(
                             (0..8)

@@ -366,7 +366,8 @@ mod tests {
 
     /// Packets with every shape: bit for bit the scalar traversal's, on
     /// trees with slabs of the hard kinds, partly resident trees and shallow
-    /// leaves (mangled), with stop depths, on both packet-fast paths.
+    /// leaves (mangled), with stop depths and level of detail, on both
+    /// packet-fast paths.
     #[test]
     fn packets_with_shaped_leaves_match_scalar() {
         let mut rng = Rng(22);
@@ -378,6 +379,10 @@ mod tests {
             for _ in 0..16 {
                 let rays = hard_packet(&mut rng, &root, levels);
                 let stop = if rng.below(4) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                // Level of detail on a third: inner nodes it stops at are cubes,
+                // leaves it reaches keep their shapes.
+                let lod = if rng.below(3) == 0 { random_lod(&mut rng, levels) } else { 0.0 };
+                let rays = RayPacket { lod, ..rays };
                 for rays in [rays, coherent(rays)] {
                     assert_same_shaped::<Packet, Plane>(&p, &rays, stop);
                     assert_same_shaped::<PacketFast, Plane>(&p, &rays, stop);
@@ -517,7 +522,7 @@ mod tests {
                         hits += h.is_hit() as usize;
                         assert!(reference.accepts(RefShape::Plane, o, d, h), "{what}: {o} {d} gave {h:?}");
                     }
-                    let rays8 = RayPacket { origin: o, dirs: [d; 8], valid: 1 };
+                    let rays8 = RayPacket::new(o, [d; 8], 1);
                     assert_same_shaped::<Packet, Plane>(&t, &rays8, levels);
                     assert_same_shaped::<PacketFast, Plane>(&t, &rays8, levels);
                 }

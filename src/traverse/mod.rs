@@ -15,6 +15,16 @@
 //! rays only in the segment set-up, and share every traversal's loop. They see
 //! leaves as cubes: they start two voxels off the surface, outside the leaves
 //! whose shapes the primary ray hit.
+//!
+//! Level of detail per pixel (`--lod`: the thesis's level of detail, 4.2,
+//! per ray, with the ray cone of Laine and Karras's ESVO, its
+//! `ray_size_coef` and `ray_size_bias`): a primary ray also stops at the first
+//! node whose edge is at most its pixel's footprint where it enters the node.
+//! Every traversal decides it with the same float operations on the same
+//! values ([`scalar::Segment::with_lod`]), so `packet` and `packet-fast` stay
+//! bit-identical to `scalar`; `esvo` decides in its own frame. Each loop is
+//! monomorphised with and without it (a `const LOD: bool`, chosen per packet
+//! from [`RayPacket::lod`]), so renders without it run the same code as before.
 
 pub mod esvo;
 pub mod leaf;
@@ -56,6 +66,20 @@ pub struct RayPacket {
     pub origin: Vec3,
     pub dirs: [Vec3; 8],
     pub valid: u8,
+    /// Level of detail per pixel (ESVO's ray cone): the pixels' footprint
+    /// per unit distance, 2·tan(fov/2)/height for a pinhole camera (times a
+    /// factor). A ray also stops at the first node whose edge is at most
+    /// `lod` × the distance where it enters the node, hit as a cube unless it
+    /// is a leaf of the tree (then its shape). 0 (or anything not above 0)
+    /// turns it off; it must not be +∞.
+    pub lod: f32,
+}
+
+impl RayPacket {
+    /// A packet without level of detail.
+    pub fn new(origin: Vec3, dirs: [Vec3; 8], valid: u8) -> RayPacket {
+        RayPacket { origin, dirs, valid, lod: 0.0 }
+    }
 }
 
 /// Up to eight secondary rays (shadow rays, ambient-occlusion rays), each
@@ -120,10 +144,12 @@ impl Counters for LaneCounters {
 pub trait Traversal: Sync {
     /// The `--algo` name.
     const NAME: &'static str;
-    /// Casts the rays of `rays` into `store`, stopping at `stop_depth`, writing
+    /// Casts the rays of `rays` into `store`, stopping at `stop_depth` and,
+    /// with level of detail ([`RayPacket::lod`]), at the first node no larger
+    /// than a ray's pixel where it enters it (whichever comes first), writing
     /// one [`Hit`] per lane (lanes not valid get [`Hit::MISS`]); leaves are
-    /// hit as shape `L` (nodes at the stop depth and stand-ins for
-    /// non-resident children as cubes).
+    /// hit as shape `L` (inner nodes at the stop depth or the level of detail
+    /// and stand-ins for non-resident children as cubes).
     fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &RayPacket,
@@ -149,7 +175,9 @@ pub trait Traversal: Sync {
     /// visit nodes front to back and a lane leaves the packet at its first
     /// hit, so this is also the any-hit query ([`Traversal::occluded`]) and
     /// it stops there. Primary rays do not come through here: the primary
-    /// path's set-up is unchanged and pays nothing for it.
+    /// path's set-up is unchanged and pays nothing for it. Secondary rays
+    /// keep the stop-depth rule alone (no level of detail: a shadow ray's
+    /// cone would be the light's, not a pixel's).
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         rays: &SecondaryPacket,
@@ -315,7 +343,18 @@ pub fn trace_one_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
     dir: Vec3,
     stop_depth: u32,
 ) -> Hit {
-    let rays = RayPacket { origin, dirs: [dir; 8], valid: 1 };
+    trace_one_lod::<T, L, S>(store, origin, dir, stop_depth, 0.0)
+}
+
+/// [`trace_one_shaped`] with the level of detail `lod` ([`RayPacket::lod`]).
+pub fn trace_one_lod<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    lod: f32,
+) -> Hit {
+    let rays = RayPacket { origin, dirs: [dir; 8], valid: 1, lod };
     T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut NoCounters)[0]
 }
 
@@ -330,4 +369,74 @@ pub fn trace_one_secondary<T: Traversal, S: NodeStore + ?Sized>(
 ) -> Hit {
     let rays = SecondaryPacket { origins: [origin; 8], dirs: [dir; 8], t_max: [t_max; 8], valid: 1 };
     T::trace_secondary(store, &rays, stop_depth, &mut NoCounters)[0]
+}
+
+#[cfg(test)]
+mod lod_tests {
+    use super::testing::tree_from_coords;
+    use super::*;
+
+    /// A solid cube of 16³ leaves of edge 1 (root [0, 16]³, 4 levels), and a
+    /// ray along +z entering its face z = 0 at distance 10 through the
+    /// interior of a leaf's face: every node it meets there it enters at 10,
+    /// where its pixel's footprint is 10 × `lod`. The ray stops at the first
+    /// of them, from the root down, whose edge (16, 8, 4, 2, 1) is at most
+    /// that, in every traversal, with every leaf shape; inner nodes are cubes.
+    #[test]
+    fn a_ray_stops_at_the_first_node_no_larger_than_its_footprint() {
+        let root = crate::geom::RootCube { min: Vec3::ZERO, size: 16.0 };
+        let coords: Vec<[u32; 3]> = (0..16 * 16 * 16).map(|i| [i % 16, (i / 16) % 16, i / 256]).collect();
+        let t = tree_from_coords(root, 4, &coords);
+        let cells = t.cells();
+        let (o, d) = (Vec3::new(4.5, 6.5, -10.0), Vec3::Z);
+        // (footprint at the face, stop depth, the depth the ray must stop at)
+        let cases =
+            [(20.0, 4, 0), (12.0, 4, 1), (6.0, 4, 2), (3.0, 4, 3), (1.5, 4, 4), (0.5, 4, 4), (3.0, 2, 2)];
+        struct Check<'a>(&'a crate::octree::Octree, Vec3, Vec3, f32, u32, u32, &'a [(u32, [u32; 3])]);
+        impl AlgoVisitor for Check<'_> {
+            type Output = ();
+            fn visit<T: Traversal>(self) {
+                let Check(t, o, d, lod, stop, want, cells) = self;
+                for leaf in Leaf::ALL {
+                    let h = leaf.dispatch(One::<T> { t, o, d, lod, stop, _t: std::marker::PhantomData });
+                    let (depth, c) = cells[h.node as usize];
+                    let cell = [4 >> (4 - depth), 6 >> (4 - depth), 0];
+                    assert_eq!(
+                        (depth, c),
+                        (want, cell),
+                        "{} ({} leaves), lod {lod}, stop {stop}",
+                        T::NAME,
+                        leaf.name()
+                    );
+                    if depth < 4 {
+                        assert!(
+                            (h.t - 10.0).abs() < 1e-5,
+                            "{}: an inner node is hit as a cube: {h:?}",
+                            T::NAME
+                        );
+                    }
+                }
+            }
+        }
+        struct One<'a, T> {
+            t: &'a crate::octree::Octree,
+            o: Vec3,
+            d: Vec3,
+            lod: f32,
+            stop: u32,
+            _t: std::marker::PhantomData<T>,
+        }
+        impl<T: Traversal> LeafVisitor for One<'_, T> {
+            type Output = Hit;
+            fn visit<L: LeafShape>(self) -> Hit {
+                trace_one_lod::<T, L, _>(self.t, self.o, self.d, self.stop, self.lod)
+            }
+        }
+        for (footprint, stop, want) in cases {
+            let lod = footprint / 10.0;
+            for &algo in Algo::ALL {
+                algo.dispatch(Check(&t, o, d, lod, stop, want, &cells));
+            }
+        }
+    }
 }

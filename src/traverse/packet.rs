@@ -25,7 +25,7 @@
 //! whose rays move both ways along an axis).
 
 use super::leaf::{half_of, LeafShape};
-use super::scalar::{push_back_to_front, STACK_SIZE, STAND_IN, TINY};
+use super::scalar::{lod_coef, push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::child_planes;
@@ -120,6 +120,10 @@ pub(crate) struct Segments {
     pub inv: [f32x8; 3],
     pub t0: [f32; 8],
     pub len: [f32; 8],
+    /// The lanes' level-of-detail lines ([`Segment::with_lod`](super::scalar::Segment::with_lod)),
+    /// zero without level of detail.
+    pub lod_bias: f32x8,
+    pub lod_slope: f32x8,
     /// Lanes whose ray meets the root cube.
     pub hit_root: u8,
 }
@@ -170,7 +174,7 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), lod_bias: zero, lod_slope: zero, hit_root }
     }
 
     /// The set-up of secondary rays, each lane from its own origin and clipped
@@ -218,7 +222,25 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), lod_bias: zero, lod_slope: zero, hit_root }
+    }
+
+    /// The segments with their level-of-detail lines for the pixel cone
+    /// `lod`: [`Segment::with_lod`](super::scalar::Segment::with_lod)'s
+    /// products, lane by lane.
+    #[inline(always)]
+    pub fn with_lod<S: NodeStore + ?Sized>(mut self, store: &S, lod: f32) -> Segments {
+        let k = f32x8::splat(lod_coef(&store.root_cube(), lod));
+        self.lod_bias = k * f32x8::new(self.t0);
+        self.lod_slope = k * f32x8::new(self.len);
+        self
+    }
+
+    /// The lanes of `r` for which a node at `depth` entered at `tin` is no
+    /// larger than the pixel ([`Segment::lod_stops`](super::scalar::Segment::lod_stops) on each lane).
+    #[inline(always)]
+    pub fn lod_stops(&self, depth: u32, tin: f32x8, r: u8) -> u8 {
+        r & bits(f32x8::splat(half_of(depth)).simd_le(self.lod_bias + self.lod_slope * tin))
     }
 
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
@@ -234,8 +256,9 @@ impl Segments {
     }
 
     /// The rays of `r` that hit the shape `L` of the leaf `leaf` (the node
-    /// `node` at `depth` with centre planes `centre`; at `stop_depth`, read
-    /// from `store`, and a cube unless a leaf of the tree) within [`tin`, `tout`],
+    /// `node` at `depth` with centre planes `centre`; unless `read`, as at
+    /// the stop depth, read from `store`, and a cube unless a leaf of the
+    /// tree) within [`tin`, `tout`],
     /// recorded at the shape's hit; the scalar traversal's test, lane by lane
     /// on the same bits. Returns the lanes recorded.
     #[allow(clippy::too_many_arguments)]
@@ -243,7 +266,7 @@ impl Segments {
     pub fn record_shape<L: LeafShape, S: NodeStore + ?Sized>(
         &self,
         store: &S,
-        stop_depth: u32,
+        read: bool,
         out: &mut [Hit; 8],
         node: u32,
         leaf: &Descriptor,
@@ -254,7 +277,7 @@ impl Segments {
         mut r: u8,
     ) -> u8 {
         // At the stop depth only a leaf of the tree has a shape.
-        let leaf = &if depth < stop_depth { *leaf } else { store.node(node) };
+        let leaf = &if read { *leaf } else { store.node(node) };
         if !leaf.is_leaf() {
             self.record(out, node, tin, r);
             return r;
@@ -278,9 +301,10 @@ impl Segments {
 }
 
 /// The traversal loop, from the packet's segments (the faster variant falls back
-/// to it for packets whose rays move both ways along an axis).
+/// to it for packets whose rays move both ways along an axis); with `LOD`,
+/// rays also stop where [`Segments::lod_stops`].
 #[inline(always)]
-pub(crate) fn trace_literal<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     stop_depth: u32,
@@ -304,21 +328,33 @@ pub(crate) fn trace_literal<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
             continue;
         }
         counters.visit(r);
-        // At the stop depth (a stand-in's is past every one) the node is not
-        // read: it counts as a leaf.
-        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        // At the stop depth (a stand-in's is past every one), or where every
+        // ray finds the node no larger than its pixel, the node is not read:
+        // it counts as a leaf.
+        let small = if LOD && depth < stop_depth { seg.lod_stops(depth, tin, r) } else { 0 };
+        let read = depth < stop_depth && !(LOD && small == r);
+        let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
             let done = if L::IS_CUBE || depth == STAND_IN {
                 seg.record(&mut out, node, tin, r);
                 r
             } else {
-                seg.record_shape::<L, S>(store, stop_depth, &mut out, node, &tn, depth, planes, tin, tout, r)
+                seg.record_shape::<L, S>(store, read, &mut out, node, &tn, depth, planes, tin, tout, r)
             };
             s ^= done;
             if s == 0 {
                 break;
             }
             continue;
+        }
+        if LOD && small != 0 {
+            // An inner node is a cube to the rays it is small enough for.
+            seg.record(&mut out, node, tin, small);
+            s ^= small;
+            r ^= small;
+            if s == 0 {
+                break;
+            }
         }
         let resident = store.children_resident(tn.first_child);
         let [px, py, pz] = planes.map(f32x8::splat);
@@ -393,7 +429,13 @@ impl Traversal for Packet {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        trace_literal::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
+        let seg = Segments::new(store, rays);
+        // Two copies of the loop: without level of detail its test compiles away.
+        if rays.lod > 0.0 {
+            trace_literal::<L, true, S, C>(store, &seg.with_lod(store, rays.lod), stop_depth, counters)
+        } else {
+            trace_literal::<L, false, S, C>(store, &seg, stop_depth, counters)
+        }
     }
 
     #[inline(never)]
@@ -407,7 +449,7 @@ impl Traversal for Packet {
             return [Hit::MISS; 8];
         }
         // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        trace_literal::<Cube, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
+        trace_literal::<Cube, false, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
     }
 }
 
@@ -499,6 +541,12 @@ mod tests {
                 let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
                 assert_same::<Packet>(&t, &rays, stop);
                 assert_same::<PacketFast>(&t, &rays, stop);
+                // Level of detail on the same rays, every other packet.
+                if rng.below(2) == 0 {
+                    let rays = RayPacket { lod: random_lod(&mut rng, levels), ..rays };
+                    assert_same::<Packet>(&t, &rays, stop);
+                    assert_same::<PacketFast>(&t, &rays, stop);
+                }
             }
         }
 
@@ -514,9 +562,14 @@ mod tests {
                 let base = (target - origin).normalize_or(Vec3::Z);
                 let spread = [0.001f32, 0.02, 0.3, 2.0][rng.below(4) as usize];
                 let dirs = [0; 8].map(|_| (base + rng.dir() * spread).normalize_or(Vec3::Z));
-                let rays = RayPacket { origin, dirs, valid: rng.below(256) as u8 | 1 };
+                let rays = RayPacket::new(origin, dirs, rng.below(256) as u8 | 1);
                 assert_same::<Packet>(&t, &rays, levels);
                 assert_same::<PacketFast>(&t, &rays, levels);
+                if rng.below(2) == 0 {
+                    let rays = RayPacket { lod: random_lod(&mut rng, levels), ..rays };
+                    assert_same::<Packet>(&t, &rays, levels);
+                    assert_same::<PacketFast>(&t, &rays, levels);
+                }
             }
         }
     }
@@ -611,7 +664,7 @@ mod tests {
                 }
                 d
             });
-            let rays = RayPacket { origin, dirs, valid: rng.below(256) as u8 };
+            let rays = RayPacket::new(origin, dirs, rng.below(256) as u8);
             let t = tree_from_coords(root, 2, &[[1, 2, 3]]);
             let v = Segments::new(&t, &rays);
             for (k, &dir) in dirs.iter().enumerate() {
@@ -713,7 +766,7 @@ mod tests {
     fn empty_tree_and_empty_packets_miss() {
         let root = RootCube { min: Vec3::ZERO, size: 1.0 };
         let empty = tree_from_coords(root, 3, &[]);
-        let rays = RayPacket { origin: Vec3::splat(-1.0), dirs: [Vec3::ONE.normalize(); 8], valid: 0xFF };
+        let rays = RayPacket::new(Vec3::splat(-1.0), [Vec3::ONE.normalize(); 8], 0xFF);
         assert_eq!(Packet::trace(&empty, &rays, 3, &mut LaneCounters::default()), [Hit::MISS; 8]);
         let t = tree_from_coords(root, 3, &[[1, 2, 3]]);
         assert_same::<Packet>(&t, &RayPacket { valid: 0, ..rays }, 3);

@@ -50,7 +50,13 @@ impl Traversal for PacketFast {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        trace_segments::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
+        let seg = Segments::new(store, rays);
+        // Two copies of the loops: without level of detail its test compiles away.
+        if rays.lod > 0.0 {
+            trace_segments::<L, true, S, C>(store, &seg.with_lod(store, rays.lod), stop_depth, counters)
+        } else {
+            trace_segments::<L, false, S, C>(store, &seg, stop_depth, counters)
+        }
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -68,14 +74,20 @@ impl Traversal for PacketFast {
             return [Hit::MISS; 8];
         }
         // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        trace_segments::<Cube, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
+        trace_segments::<Cube, false, S, C>(
+            store,
+            &Segments::new_secondary(store, rays),
+            stop_depth,
+            counters,
+        )
     }
 }
 
 /// The loops from a packet's segments: one child order for the whole packet
-/// where its rays allow it, the literal traversal's regrouping otherwise.
+/// where its rays allow it, the literal traversal's regrouping otherwise;
+/// with `LOD`, rays also stop where [`Segments::lod_stops`].
 #[inline(always)]
-fn trace_segments<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     stop_depth: u32,
@@ -86,8 +98,8 @@ fn trace_segments<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         return out;
     }
     match shared_order(seg) {
-        Some(flip) => trace_shared::<L, S, C>(store, seg, flip, stop_depth, counters, &mut out),
-        None => return trace_literal::<L, S, C>(store, seg, stop_depth, counters),
+        Some(flip) => trace_shared::<L, LOD, S, C>(store, seg, flip, stop_depth, counters, &mut out),
+        None => return trace_literal::<L, LOD, S, C>(store, seg, stop_depth, counters),
     }
     out
 }
@@ -114,7 +126,7 @@ fn shared_order(seg: &Segments) -> Option<usize> {
 }
 
 #[inline(always)]
-fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     flip: usize,
@@ -132,26 +144,36 @@ fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stack.push(Entry::root(s));
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
-        let r = r & s;
+        let mut r = r & s;
         if r == 0 {
             continue;
         }
         counters.visit(r);
-        // At the stop depth (a stand-in's is past every one) the node is not
-        // read: it counts as a leaf.
-        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        // As in the literal loop: at the stop depth, or where every ray finds
+        // the node no larger than its pixel, it counts as a leaf unread.
+        let small = if LOD && depth < stop_depth { seg.lod_stops(depth, tin, r) } else { 0 };
+        let read = depth < stop_depth && !(LOD && small == r);
+        let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
             let done = if L::IS_CUBE || depth == STAND_IN {
                 seg.record(out, node, tin, r);
                 r
             } else {
-                seg.record_shape::<L, S>(store, stop_depth, out, node, &tn, depth, planes, tin, tout, r)
+                seg.record_shape::<L, S>(store, read, out, node, &tn, depth, planes, tin, tout, r)
             };
             s ^= done;
             if s == 0 {
                 return;
             }
             continue;
+        }
+        if LOD && small != 0 {
+            seg.record(out, node, tin, small);
+            s ^= small;
+            r ^= small;
+            if s == 0 {
+                return;
+            }
         }
         let [px, py, pz] = planes.map(f32x8::splat);
         // The scalar's sign masks and clamped plane parameters, lane by lane.
@@ -330,6 +352,10 @@ mod tests {
                 assert!(takes_shared_path(&t, &rays), "{rays:?}");
                 let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
                 assert_same::<PacketFast>(&t, &rays, stop);
+                if rng.below(2) == 0 {
+                    let rays = RayPacket { lod: random_lod(&mut rng, levels), ..rays };
+                    assert_same::<PacketFast>(&t, &rays, stop);
+                }
             }
         }
     }
@@ -360,12 +386,12 @@ mod tests {
         let mut dirs = [Vec3::Z; 8];
         dirs[3] = Vec3::new(0.1, 0.0, 1.0).normalize();
         dirs[5] = Vec3::new(-0.1, -0.0, 1.0).normalize();
-        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        let rays = RayPacket::new(origin, dirs, 0xFF);
         assert!(!takes_shared_path(&t, &rays));
         assert_same::<PacketFast>(&t, &rays, 3);
         // Zero components constrain nothing: ±0 lanes share the order.
         dirs[5] = Vec3::new(-0.0, 0.0, 1.0);
-        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        let rays = RayPacket::new(origin, dirs, 0xFF);
         assert!(takes_shared_path(&t, &rays));
         assert_same::<PacketFast>(&t, &rays, 3);
     }

@@ -66,6 +66,11 @@ pub(crate) struct Segment {
     /// World-space ray parameter of a, and of b minus that of a.
     pub t0: f32,
     pub len: f32,
+    /// The level-of-detail test's line (see [`Segment::with_lod`]): a node of
+    /// half edge h (voxel space) entered at parameter t is small enough where
+    /// h ≤ lod_bias + lod_slope · t. Both zero without level of detail.
+    pub lod_bias: f32,
+    pub lod_slope: f32,
 }
 
 impl Segment {
@@ -116,7 +121,27 @@ impl Segment {
             d[k] = if dk.abs() < TINY { 0.0 } else { dk };
             inv[k] = 1.0 / d[k];
         }
-        Some(Segment { a, d, inv, t0, len: t1 - t0 })
+        Some(Segment { a, d, inv, t0, len: t1 - t0, lod_bias: 0.0, lod_slope: 0.0 })
+    }
+
+    /// The segment with its level-of-detail line for the pixel cone `lod`
+    /// ([`RayPacket::lod`]): a node's world edge 2h·size/2 is at most the
+    /// footprint lod·(t0 + t·len) where h ≤ k·t0 + k·len·t, k = lod / size.
+    /// Every traversal computes k, the two products and the test with these
+    /// operations on these values, so all make the same decision bit for bit.
+    #[inline(always)]
+    pub fn with_lod(mut self, cube: &RootCube, lod: f32) -> Segment {
+        let k = lod_coef(cube, lod);
+        self.lod_bias = k * self.t0;
+        self.lod_slope = k * self.len;
+        self
+    }
+
+    /// Whether a node at `depth` entered at parameter `tin` is no larger
+    /// than the ray's pixel footprint there.
+    #[inline(always)]
+    pub fn lod_stops(&self, depth: u32, tin: f32) -> bool {
+        half_of(depth) <= self.lod_bias + self.lod_slope * tin
     }
 
     /// World distance of segment parameter `t`.
@@ -124,6 +149,13 @@ impl Segment {
     pub fn world_t(&self, t: f32) -> f32 {
         self.t0 + t * self.len
     }
+}
+
+/// The per-packet factor k = lod / size of the level-of-detail line, one
+/// division shared by every traversal's set-up.
+#[inline(always)]
+pub(crate) fn lod_coef(cube: &RootCube, lod: f32) -> f32 {
+    lod / cube.size
 }
 
 /// The sort bits of thesis COMPARE-RAYS from the three plane parameters and
@@ -227,13 +259,35 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
+    trace_ray_lod::<L, S, C>(store, origin, dir, stop_depth, 0.0, counters)
+}
+
+/// [`trace_ray_shaped`] with level of detail: the ray also stops at the first
+/// node no larger than its pixel cone `lod` ([`RayPacket::lod`]) at the
+/// distance where it enters it, hit as a cube unless it is a leaf of the
+/// tree; `lod` = 0 turns that off.
+#[inline]
+pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    stop_depth: u32,
+    lod: f32,
+    counters: &mut C,
+) -> Hit {
     if store.is_empty() {
         return Hit::MISS;
     }
-    let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
+    let cube = store.root_cube();
+    let Some(seg) = Segment::new(&cube, origin, dir) else {
         return Hit::MISS;
     };
-    trace_segment::<L, S, C>(store, &seg, stop_depth, counters)
+    // Two copies of the loop: without level of detail its test compiles away.
+    if lod > 0.0 {
+        trace_segment::<L, true, S, C>(store, &seg.with_lod(&cube, lod), stop_depth, counters)
+    } else {
+        trace_segment::<L, false, S, C>(store, &seg, stop_depth, counters)
+    }
 }
 
 /// Traces one secondary ray, from `origin` along `dir` as far as `t_max`
@@ -255,13 +309,13 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
     };
     // Secondary rays see leaves as cubes (a shadow or AO ray starts two
     // voxels off the surface, outside the leaves whose shapes it leaves).
-    trace_segment::<super::Cube, S, C>(store, &seg, stop_depth, counters)
+    trace_segment::<super::Cube, false, S, C>(store, &seg, stop_depth, counters)
 }
 
 /// The traversal loop along a segment (primary or secondary), leaves hit as
-/// shape `L`.
+/// shape `L`; with `LOD`, also stopping where [`Segment::lod_stops`].
 #[inline(always)]
-fn trace_segment<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segment,
     stop_depth: u32,
@@ -277,15 +331,16 @@ fn trace_segment<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         let Entry { node, depth_slot, tin, tout } = stack[sp];
         counters.visit(1);
         let depth = if depth_slot == STAND_IN { STAND_IN } else { depth_slot >> 3 };
-        // At the stop depth (a stand-in's is past every one) the node is not
-        // read: it counts as a leaf.
-        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        // At the stop depth (a stand-in's is past every one) or a node no
+        // larger than the pixel the node is not read: it counts as a leaf.
+        let descend = depth < stop_depth && !(LOD && seg.lod_stops(depth, tin));
+        let tn = if descend { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
             if L::IS_CUBE || depth == STAND_IN {
                 return Hit { node, t: seg.world_t(tin) };
             }
             // At the stop depth only a leaf of the tree has a shape.
-            let tn = if depth < stop_depth { tn } else { store.node(node) };
+            let tn = if descend { tn } else { store.node(node) };
             if !tn.is_leaf() {
                 return Hit { node, t: seg.world_t(tin) };
             }
@@ -359,7 +414,8 @@ impl Traversal for Scalar {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
+        let lod = rays.lod;
+        super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(

@@ -465,7 +465,7 @@ pub fn hard_packet(rng: &mut Rng, root: &RootCube, levels: u32) -> RayPacket {
         0 => 0xFF,
         _ => rng.below(256) as u8,
     };
-    RayPacket { origin, dirs, valid }
+    RayPacket::new(origin, dirs, valid)
 }
 
 /// The packet with every lane turned to move the way the first lane does
@@ -484,6 +484,14 @@ pub fn coherent(mut rays: RayPacket) -> RayPacket {
         }
     }
     rays
+}
+
+/// A pixel cone ([`RayPacket::lod`]) for rays starting within a few root
+/// sizes of a root of edge `size`: the footprint at such distances ranges
+/// from about the root's edge to below a leaf's at `levels`, so the rays stop
+/// at every depth, some at the root, some only at the leaves.
+pub fn random_lod(rng: &mut Rng, levels: u32) -> f32 {
+    (2.0f32).powf(-(rng.f32() * (levels as f32 + 4.0)))
 }
 
 pub fn random_root(rng: &mut Rng) -> RootCube {

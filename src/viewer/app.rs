@@ -39,6 +39,9 @@ pub struct Options {
     pub algo: Option<Algo>,
     /// What a ray hits in a leaf.
     pub leaf: Leaf,
+    /// The automatic level of detail's factor on the pixel footprint
+    /// ([`Targets::lod`]; 1: a node no larger than its pixel).
+    pub lod: f32,
     pub script: Option<Vec<Command>>,
     /// A CSV file to log every frame to: one row per frame, written and
     /// flushed as the frame ends, so the log holds every frame drawn however
@@ -132,6 +135,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
     };
     let mut ctl = Controls::new(first.root_cube(), first.levels(), &start);
     drop(first);
+    ctl.lod = opts.lod;
     if let Some(d) = opts.stop_depth {
         ctl.auto_lod = false;
         ctl.stop_depth = d.clamp(1, ctl.levels.max(1));
@@ -200,6 +204,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
             depth: ctl.auto_lod || ctl.view.needs_depth(),
             cost: ctl.view.needs_cost(),
             leaf: opts.leaf,
+            lod: if ctl.auto_lod { ctl.lod } else { 0.0 },
         };
         let t_snapshot = Instant::now();
         let store = scene.snapshot();

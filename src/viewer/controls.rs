@@ -62,7 +62,13 @@ pub struct Controls {
     pub fov_deg: f32,
     pub stop_depth: u32,
     pub levels: u32,
+    /// Automatic level of detail: each ray stops at the first node no larger
+    /// than `lod` × its pixel ([`Targets::lod`](crate::render::Targets::lod)),
+    /// under a stop depth set from the nearest hit (where the finest pixels
+    /// are) that bounds what a streamed model needs loaded.
     pub auto_lod: bool,
+    /// The automatic level of detail's factor on the pixel footprint.
+    pub lod: f32,
     pub view: View,
     pub algo: Algo,
     /// A scene's shadows and ambient occlusion are on (keys I and O; they
@@ -94,6 +100,7 @@ impl Controls {
             stop_depth: levels,
             levels,
             auto_lod: true,
+            lod: 1.0,
             view: View::Shaded,
             algo: Algo::fastest(),
             shadows: true,
@@ -201,11 +208,15 @@ impl Controls {
         self.eye += dir.normalize_or_zero() * self.speed * fast * dt;
     }
 
-    /// Automatic level of detail from the last frame's nearest hit distance,
-    /// seen through `camera` (the rule is [`Camera::lod_depth`]'s).
+    /// The automatic level of detail's stop depth from the last frame's
+    /// nearest hit distance, seen through `camera` (the rule is
+    /// [`Camera::lod_depth`]'s, on the footprint times [`Controls::lod`]):
+    /// the depth the nearest pixel's ray cone stops at, the deepest any needs.
     pub fn update_lod(&mut self, camera: &Camera, nearest: Option<f32>) {
         if self.auto_lod {
             if let Some(z) = nearest {
+                // The footprint is linear in the distance.
+                let z = z * self.lod;
                 self.stop_depth = camera.lod_depth(&self.root, self.levels, z, Some(self.stop_depth));
             }
         }
