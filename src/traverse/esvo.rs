@@ -81,7 +81,7 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
-    trace_ray_lod::<L, S, C>(store, origin, dir, stop_depth, 0.0, counters)
+    trace::<false, false, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, 0.0, counters)
 }
 
 /// [`trace_ray_shaped`] with level of detail (see
@@ -102,11 +102,24 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     lod: f32,
     counters: &mut C,
 ) -> Hit {
-    if lod > 0.0 {
-        trace::<false, true, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, lod, counters)
-    } else {
-        trace::<false, false, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, 0.0, counters)
+    // Not above 0 (NaN included) is off.
+    if lod.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return trace_ray_shaped::<L, S, C>(store, origin, dir, stop_depth, counters);
     }
+    trace::<false, true, L, S, C>(store, origin, dir, f32::INFINITY, stop_depth, lod, counters)
+}
+
+/// [`Esvo::trace_shaped`] with level of detail, out of line (see
+/// `packet_fast::trace_lod`).
+#[inline(never)]
+fn trace_lanes_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let lod = rays.lod;
+    super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
 }
 
 /// Traces one secondary ray as far as world distance `t_max`: a node entered
@@ -342,8 +355,10 @@ impl Traversal for Esvo {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let lod = rays.lod;
-        super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
+        if rays.lod > 0.0 {
+            return trace_lanes_lod::<L, S, C>(store, rays, stop_depth, counters);
+        }
+        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(

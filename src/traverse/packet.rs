@@ -120,10 +120,6 @@ pub(crate) struct Segments {
     pub inv: [f32x8; 3],
     pub t0: [f32; 8],
     pub len: [f32; 8],
-    /// The lanes' level-of-detail lines ([`Segment::with_lod`](super::scalar::Segment::with_lod)),
-    /// zero without level of detail.
-    pub lod_bias: f32x8,
-    pub lod_slope: f32x8,
     /// Lanes whose ray meets the root cube.
     pub hit_root: u8,
 }
@@ -174,7 +170,7 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), lod_bias: zero, lod_slope: zero, hit_root }
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
     }
 
     /// The set-up of secondary rays, each lane from its own origin and clipped
@@ -222,25 +218,7 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), lod_bias: zero, lod_slope: zero, hit_root }
-    }
-
-    /// The segments with their level-of-detail lines for the pixel cone
-    /// `lod`: [`Segment::with_lod`](super::scalar::Segment::with_lod)'s
-    /// products, lane by lane.
-    #[inline(always)]
-    pub fn with_lod<S: NodeStore + ?Sized>(mut self, store: &S, lod: f32) -> Segments {
-        let k = f32x8::splat(lod_coef(&store.root_cube(), lod));
-        self.lod_bias = k * f32x8::new(self.t0);
-        self.lod_slope = k * f32x8::new(self.len);
-        self
-    }
-
-    /// The lanes of `r` for which a node at `depth` entered at `tin` is no
-    /// larger than the pixel ([`Segment::lod_stops`](super::scalar::Segment::lod_stops) on each lane).
-    #[inline(always)]
-    pub fn lod_stops(&self, depth: u32, tin: f32x8, r: u8) -> u8 {
-        r & bits(f32x8::splat(half_of(depth)).simd_le(self.lod_bias + self.lod_slope * tin))
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
     }
 
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
@@ -300,13 +278,44 @@ impl Segments {
     }
 }
 
+/// The eight rays' level-of-detail lines ([`Segment::with_lod`](super::scalar::Segment::with_lod)),
+/// apart from [`Segments`] so that the loops without level of detail keep
+/// their data as before (with the lines in `Segments` they took 1 % more
+/// instructions).
+pub(crate) struct LodLines {
+    pub bias: f32x8,
+    pub slope: f32x8,
+}
+
+impl LodLines {
+    /// For the loops without level of detail, which never read it.
+    pub const OFF: LodLines = LodLines { bias: f32x8::ZERO, slope: f32x8::ZERO };
+
+    /// The lines of `seg`'s rays for the pixel cone `lod`:
+    /// [`Segment::with_lod`](super::scalar::Segment::with_lod)'s products,
+    /// lane by lane.
+    #[inline(always)]
+    pub fn new<S: NodeStore + ?Sized>(store: &S, seg: &Segments, lod: f32) -> LodLines {
+        let k = f32x8::splat(lod_coef(&store.root_cube(), lod));
+        LodLines { bias: k * f32x8::new(seg.t0), slope: k * f32x8::new(seg.len) }
+    }
+
+    /// The lanes of `r` for which a node at `depth` entered at `tin` is no
+    /// larger than the pixel ([`Segment::lod_stops`](super::scalar::Segment::lod_stops) on each lane).
+    #[inline(always)]
+    pub fn stops(&self, depth: u32, tin: f32x8, r: u8) -> u8 {
+        r & bits(f32x8::splat(half_of(depth)).simd_le(self.bias + self.slope * tin))
+    }
+}
+
 /// The traversal loop, from the packet's segments (the faster variant falls back
 /// to it for packets whose rays move both ways along an axis); with `LOD`,
-/// rays also stop where [`Segments::lod_stops`].
+/// rays also stop where [`LodLines::stops`].
 #[inline(always)]
 pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
+    lod: &LodLines,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
@@ -331,7 +340,7 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
         // At the stop depth (a stand-in's is past every one), or where every
         // ray finds the node no larger than its pixel, the node is not read:
         // it counts as a leaf.
-        let small = if LOD && depth < stop_depth { seg.lod_stops(depth, tin, r) } else { 0 };
+        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
         let read = depth < stop_depth && !(LOD && small == r);
         let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
@@ -429,13 +438,16 @@ impl Traversal for Packet {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        let seg = Segments::new(store, rays);
-        // Two copies of the loop: without level of detail its test compiles away.
         if rays.lod > 0.0 {
-            trace_literal::<L, true, S, C>(store, &seg.with_lod(store, rays.lod), stop_depth, counters)
-        } else {
-            trace_literal::<L, false, S, C>(store, &seg, stop_depth, counters)
+            return trace_lod::<L, S, C>(store, rays, stop_depth, counters);
         }
+        trace_literal::<L, false, S, C>(
+            store,
+            &Segments::new(store, rays),
+            &LodLines::OFF,
+            stop_depth,
+            counters,
+        )
     }
 
     #[inline(never)]
@@ -449,8 +461,22 @@ impl Traversal for Packet {
             return [Hit::MISS; 8];
         }
         // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        trace_literal::<Cube, false, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
+        let seg = Segments::new_secondary(store, rays);
+        trace_literal::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
     }
+}
+
+/// [`Packet::trace_shaped`] with level of detail: its own copy of the loop,
+/// out of line, so that the copy without it compiles as it did before.
+#[inline(never)]
+fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let seg = Segments::new(store, rays);
+    trace_literal::<L, true, S, C>(store, &seg, &LodLines::new(store, &seg, rays.lod), stop_depth, counters)
 }
 
 /// PUSH-CHILD-NODES for the group `q`, which shares the entry and exit children

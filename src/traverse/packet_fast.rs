@@ -24,7 +24,7 @@
 //! The equivalence tests hold it to the scalar traversal bit for bit.
 
 use super::leaf::LeafShape;
-use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
+use super::packet::{trace_literal, Entry, LodLines, Segments, Stack, PACKET_STACK};
 use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
@@ -50,13 +50,16 @@ impl Traversal for PacketFast {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        let seg = Segments::new(store, rays);
-        // Two copies of the loops: without level of detail its test compiles away.
         if rays.lod > 0.0 {
-            trace_segments::<L, true, S, C>(store, &seg.with_lod(store, rays.lod), stop_depth, counters)
-        } else {
-            trace_segments::<L, false, S, C>(store, &seg, stop_depth, counters)
+            return trace_lod::<L, S, C>(store, rays, stop_depth, counters);
         }
+        trace_segments::<L, false, S, C>(
+            store,
+            &Segments::new(store, rays),
+            &LodLines::OFF,
+            stop_depth,
+            counters,
+        )
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -74,22 +77,34 @@ impl Traversal for PacketFast {
             return [Hit::MISS; 8];
         }
         // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        trace_segments::<Cube, false, S, C>(
-            store,
-            &Segments::new_secondary(store, rays),
-            stop_depth,
-            counters,
-        )
+        let seg = Segments::new_secondary(store, rays);
+        trace_segments::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
     }
+}
+
+/// [`PacketFast::trace_shaped`] with level of detail: its own copy of the
+/// loops, out of line, so that the copy without it compiles as it did before
+/// (with both inlined in one function, renders without level of detail took
+/// 1.5 % more instructions).
+#[inline(never)]
+fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let seg = Segments::new(store, rays);
+    trace_segments::<L, true, S, C>(store, &seg, &LodLines::new(store, &seg, rays.lod), stop_depth, counters)
 }
 
 /// The loops from a packet's segments: one child order for the whole packet
 /// where its rays allow it, the literal traversal's regrouping otherwise;
-/// with `LOD`, rays also stop where [`Segments::lod_stops`].
+/// with `LOD`, rays also stop where [`LodLines::stops`].
 #[inline(always)]
 fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
+    lod: &LodLines,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
@@ -98,8 +113,8 @@ fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Count
         return out;
     }
     match shared_order(seg) {
-        Some(flip) => trace_shared::<L, LOD, S, C>(store, seg, flip, stop_depth, counters, &mut out),
-        None => return trace_literal::<L, LOD, S, C>(store, seg, stop_depth, counters),
+        Some(flip) => trace_shared::<L, LOD, S, C>(store, seg, lod, flip, stop_depth, counters, &mut out),
+        None => return trace_literal::<L, LOD, S, C>(store, seg, lod, stop_depth, counters),
     }
     out
 }
@@ -129,6 +144,7 @@ fn shared_order(seg: &Segments) -> Option<usize> {
 fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
+    lod: &LodLines,
     flip: usize,
     stop_depth: u32,
     counters: &mut C,
@@ -151,7 +167,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         counters.visit(r);
         // As in the literal loop: at the stop depth, or where every ray finds
         // the node no larger than its pixel, it counts as a leaf unread.
-        let small = if LOD && depth < stop_depth { seg.lod_stops(depth, tin, r) } else { 0 };
+        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
         let read = depth < stop_depth && !(LOD && small == r);
         let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {

@@ -259,7 +259,13 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
-    trace_ray_lod::<L, S, C>(store, origin, dir, stop_depth, 0.0, counters)
+    if store.is_empty() {
+        return Hit::MISS;
+    }
+    let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
+        return Hit::MISS;
+    };
+    trace_segment::<L, false, S, C>(store, &seg, stop_depth, counters)
 }
 
 /// [`trace_ray_shaped`] with level of detail: the ray also stops at the first
@@ -275,6 +281,10 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     lod: f32,
     counters: &mut C,
 ) -> Hit {
+    // Not above 0 (NaN included) is off.
+    if lod.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return trace_ray_shaped::<L, S, C>(store, origin, dir, stop_depth, counters);
+    }
     if store.is_empty() {
         return Hit::MISS;
     }
@@ -282,12 +292,22 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&cube, origin, dir) else {
         return Hit::MISS;
     };
-    // Two copies of the loop: without level of detail its test compiles away.
-    if lod > 0.0 {
-        trace_segment::<L, true, S, C>(store, &seg.with_lod(&cube, lod), stop_depth, counters)
-    } else {
-        trace_segment::<L, false, S, C>(store, &seg, stop_depth, counters)
-    }
+    // A copy of the loop of its own: without level of detail the test
+    // compiles away.
+    trace_segment::<L, true, S, C>(store, &seg.with_lod(&cube, lod), stop_depth, counters)
+}
+
+/// [`Scalar::trace_shaped`] with level of detail, out of line (see
+/// `packet_fast::trace_lod`).
+#[inline(never)]
+fn trace_lanes_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let lod = rays.lod;
+    super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
 }
 
 /// Traces one secondary ray, from `origin` along `dir` as far as `t_max`
@@ -414,8 +434,10 @@ impl Traversal for Scalar {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        let lod = rays.lod;
-        super::each_lane(rays, counters, |o, d, c| trace_ray_lod::<L, S, _>(store, o, d, stop_depth, lod, c))
+        if rays.lod > 0.0 {
+            return trace_lanes_lod::<L, S, C>(store, rays, stop_depth, counters);
+        }
+        super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
