@@ -21,7 +21,7 @@
 //! `ray_size_coef` and `ray_size_bias`): a primary ray also stops at the first
 //! node whose edge is at most its pixel's footprint where it enters the node.
 //! Every traversal decides it with the same float operations on the same
-//! values ([`scalar::Segment::with_lod`]), so `packet` and `packet-fast` stay
+//! values (`scalar::Segment::with_lod`), so `packet` and `packet-fast` stay
 //! bit-identical to `scalar`; `esvo` decides in its own frame. Each loop is
 //! monomorphised with and without it (a `const LOD: bool`, chosen per packet
 //! from [`RayPacket::lod`]), so renders without it run the same code as before.
