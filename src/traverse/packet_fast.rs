@@ -24,7 +24,7 @@
 //! The equivalence tests hold it to the scalar traversal bit for bit.
 
 use super::leaf::LeafShape;
-use super::packet::{trace_literal, Entry, Segments, Stack, PACKET_STACK};
+use super::packet::{trace_literal, Entry, LodLines, Segments, Stack, PACKET_STACK};
 use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
@@ -50,7 +50,16 @@ impl Traversal for PacketFast {
         if store.is_empty() {
             return [Hit::MISS; 8];
         }
-        trace_segments::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
+        if rays.lod > 0.0 {
+            return trace_lod::<L, S, C>(store, rays, stop_depth, counters);
+        }
+        trace_segments::<L, false, S, C>(
+            store,
+            &Segments::new(store, rays),
+            &LodLines::OFF,
+            stop_depth,
+            counters,
+        )
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -68,16 +77,34 @@ impl Traversal for PacketFast {
             return [Hit::MISS; 8];
         }
         // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        trace_segments::<Cube, S, C>(store, &Segments::new_secondary(store, rays), stop_depth, counters)
+        let seg = Segments::new_secondary(store, rays);
+        trace_segments::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
     }
 }
 
+/// [`PacketFast::trace_shaped`] with level of detail: its own copy of the
+/// loops, out of line, so that the copy without it compiles as it did before
+/// (with both inlined in one function, renders without level of detail took
+/// 1.5 % more instructions).
+#[inline(never)]
+fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    let seg = Segments::new(store, rays);
+    trace_segments::<L, true, S, C>(store, &seg, &LodLines::new(store, &seg, rays.lod), stop_depth, counters)
+}
+
 /// The loops from a packet's segments: one child order for the whole packet
-/// where its rays allow it, the literal traversal's regrouping otherwise.
+/// where its rays allow it, the literal traversal's regrouping otherwise;
+/// with `LOD`, rays also stop where [`LodLines::stops`].
 #[inline(always)]
-fn trace_segments<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
+    lod: &LodLines,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
@@ -86,8 +113,8 @@ fn trace_segments<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         return out;
     }
     match shared_order(seg) {
-        Some(flip) => trace_shared::<L, S, C>(store, seg, flip, stop_depth, counters, &mut out),
-        None => return trace_literal::<L, S, C>(store, seg, stop_depth, counters),
+        Some(flip) => trace_shared::<L, LOD, S, C>(store, seg, lod, flip, stop_depth, counters, &mut out),
+        None => return trace_literal::<L, LOD, S, C>(store, seg, lod, stop_depth, counters),
     }
     out
 }
@@ -114,9 +141,10 @@ fn shared_order(seg: &Segments) -> Option<usize> {
 }
 
 #[inline(always)]
-fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
+    lod: &LodLines,
     flip: usize,
     stop_depth: u32,
     counters: &mut C,
@@ -132,26 +160,36 @@ fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     stack.push(Entry::root(s));
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
-        let r = r & s;
+        let mut r = r & s;
         if r == 0 {
             continue;
         }
         counters.visit(r);
-        // At the stop depth (a stand-in's is past every one) the node is not
-        // read: it counts as a leaf.
-        let tn = if depth < stop_depth { store.node(node) } else { Descriptor::default() };
+        // As in the literal loop: at the stop depth, or where every ray finds
+        // the node no larger than its pixel, it counts as a leaf unread.
+        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
+        let read = depth < stop_depth && !(LOD && small == r);
+        let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
             let done = if L::IS_CUBE || depth == STAND_IN {
                 seg.record(out, node, tin, r);
                 r
             } else {
-                seg.record_shape::<L, S>(store, stop_depth, out, node, &tn, depth, planes, tin, tout, r)
+                seg.record_shape::<L, S>(store, read, out, node, &tn, depth, planes, tin, tout, r)
             };
             s ^= done;
             if s == 0 {
                 return;
             }
             continue;
+        }
+        if LOD && small != 0 {
+            seg.record(out, node, tin, small);
+            s ^= small;
+            r ^= small;
+            if s == 0 {
+                return;
+            }
         }
         let [px, py, pz] = planes.map(f32x8::splat);
         // The scalar's sign masks and clamped plane parameters, lane by lane.
@@ -330,6 +368,10 @@ mod tests {
                 assert!(takes_shared_path(&t, &rays), "{rays:?}");
                 let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
                 assert_same::<PacketFast>(&t, &rays, stop);
+                if rng.below(2) == 0 {
+                    let rays = RayPacket { lod: random_lod(&mut rng, levels), ..rays };
+                    assert_same::<PacketFast>(&t, &rays, stop);
+                }
             }
         }
     }
@@ -360,12 +402,12 @@ mod tests {
         let mut dirs = [Vec3::Z; 8];
         dirs[3] = Vec3::new(0.1, 0.0, 1.0).normalize();
         dirs[5] = Vec3::new(-0.1, -0.0, 1.0).normalize();
-        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        let rays = RayPacket::new(origin, dirs, 0xFF);
         assert!(!takes_shared_path(&t, &rays));
         assert_same::<PacketFast>(&t, &rays, 3);
         // Zero components constrain nothing: ±0 lanes share the order.
         dirs[5] = Vec3::new(-0.0, 0.0, 1.0);
-        let rays = RayPacket { origin, dirs, valid: 0xFF };
+        let rays = RayPacket::new(origin, dirs, 0xFF);
         assert!(takes_shared_path(&t, &rays));
         assert_same::<PacketFast>(&t, &rays, 3);
     }
