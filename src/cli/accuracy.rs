@@ -172,7 +172,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
                         &tree,
                         cam,
                         stop_depth,
-                        Targets { depth: false, cost: false, leaf },
+                        Targets { depth: false, cost: false, leaf, ..Targets::default() },
                         &mut frame,
                         a.frames,
                     );

@@ -132,6 +132,10 @@ pub(crate) struct RenderArgs {
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     pub(crate) json: bool,
+    /// Trace primary rays without the beam pass (its start distances): the
+    /// same picture, for comparing speed.
+    #[arg(long)]
+    pub(crate) no_beam: bool,
     /// Count node visits (slower): adds lane occupancy, regroup splits per
     /// packet and node visits per ray to the report and the JSON.
     #[arg(long, conflicts_with = "stream")]
@@ -287,6 +291,7 @@ fn render<S: NodeStore>(
         depth: a.depth_out.is_some() || view.needs_depth(),
         cost: a.stats || view.needs_cost(),
         leaf,
+        beam: !a.no_beam,
     };
 
     let mut frame = Frame::default();
@@ -410,6 +415,7 @@ fn render<S: NodeStore>(
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
+            "beam": targets.beam,
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {
@@ -465,7 +471,7 @@ fn compare<S: NodeStore>(
             _ => {
                 let mut f = Frame::default();
                 let mut b = EffectBuffers::default();
-                let targets = Targets { depth: true, cost: false, leaf };
+                let targets = Targets { depth: true, cost: false, leaf, ..Targets::default() };
                 let spec = FrameSpec { algo, camera, stop_depth: stop, lighting: &lighting, targets };
                 trace_scene(store, &spec, &mut f, &mut b);
                 owned = f;

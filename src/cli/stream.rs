@@ -74,7 +74,12 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let mut jump_resident: Option<f64> = None;
     // The depth target drives the level of detail, so streaming always fills it.
     let view: View = a.view.into();
-    let targets = Targets { depth: true, cost: view.needs_cost(), leaf: a.leaf.unwrap_or_default() };
+    let targets = Targets {
+        depth: true,
+        cost: view.needs_cost(),
+        leaf: a.leaf.unwrap_or_default(),
+        ..Targets::default()
+    };
     let mut frame = Frame::default();
     let mut ms = Vec::new();
     let mut filled_at: Option<f64> = None;

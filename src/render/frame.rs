@@ -1,6 +1,7 @@
 //! The traced frame: per pixel the hit node's index and its depth, the thesis's
 //! two render targets, filled tile by tile over rayon.
 
+use super::beam::{block_bound, start_distance, BlockFrustum};
 use super::Camera;
 use crate::octree::NodeStore;
 use crate::traverse::{
@@ -20,11 +21,14 @@ pub struct Targets {
     pub cost: bool,
     /// What a ray hits in a leaf (`--leaf`); the depth is that hit's.
     pub leaf: Leaf,
+    /// Start each block's rays at the beam pass's conservative distance
+    /// ([`super::beam`]); the same targets either way, bit for bit.
+    pub beam: bool,
 }
 
 impl Default for Targets {
     fn default() -> Self {
-        Targets { depth: true, cost: false, leaf: Leaf::Cube }
+        Targets { depth: true, cost: false, leaf: Leaf::Cube, beam: true }
     }
 }
 
@@ -53,6 +57,12 @@ impl Frame {
 
 /// Pixel rows per rayon work item: a band of 4×2 blocks.
 const TILE_ROWS: u32 = 8;
+
+/// Pixel columns of a beam block (its rows are the band's). On the framed
+/// dragon (callgrind, 512×384) 16 took fewer instructions than 8 or 32:
+/// 388 M against 393 M for 8 (refinement 0.5), 381 M against 383 M for 32
+/// (refinement 0.125).
+const BEAM_COLS: u32 = 16;
 
 /// Traces every pixel of `camera` with the traversal `algo` names, filling the
 /// render targets `targets` asks for (thesis 4.2): the runtime-chosen entry
@@ -167,10 +177,21 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
             let y0 = ti as u32 * TILE_ROWS;
             if targets.cost {
                 let mut c = LaneCounters::default();
-                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut c);
+                trace_tile::<T, L, S, _>(
+                    store,
+                    camera,
+                    stop_depth,
+                    targets.beam,
+                    y0,
+                    index,
+                    depth,
+                    cost,
+                    &mut c,
+                );
                 c
             } else {
-                trace_tile::<T, L, S, _>(store, camera, stop_depth, y0, index, depth, cost, &mut NoCounters);
+                let nc = &mut NoCounters;
+                trace_tile::<T, L, S, _>(store, camera, stop_depth, targets.beam, y0, index, depth, cost, nc);
                 LaneCounters::default()
             }
         })
@@ -210,6 +231,7 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     camera: &Camera,
     stop_depth: u32,
+    beam: bool,
     y0: u32,
     index: &mut [u32],
     depth: &mut [f32],
@@ -218,28 +240,42 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 ) {
     let w = camera.width;
     let rows = (index.len() as u32) / w;
-    for by in (0..rows).step_by(2) {
-        for bx in (0..w).step_by(4) {
-            let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0 };
-            for k in 0..8u32 {
-                let (x, y) = (bx + (k & 3), by + (k >> 2));
-                if x < w && y < rows {
-                    rays.dirs[k as usize] = camera.ray_dir(x, y0 + y);
-                    rays.valid |= 1 << k;
-                }
-            }
-            let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
-            let hits = T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut pc);
-            for k in 0..8u32 {
-                if rays.valid & (1 << k) != 0 {
+    let root_size = store.root_cube().size;
+    for block_x in (0..w).step_by(BEAM_COLS as usize) {
+        let block_x1 = (block_x + BEAM_COLS).min(w);
+        let near = if beam {
+            let frustum = BlockFrustum::of_block(camera, block_x, y0, block_x1, y0 + rows);
+            start_distance(block_bound(store, &frustum, stop_depth), root_size)
+        } else {
+            0.0
+        };
+        for by in (0..rows).step_by(2) {
+            for bx in (block_x..block_x1).step_by(4) {
+                let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0 };
+                for k in 0..8u32 {
                     let (x, y) = (bx + (k & 3), by + (k >> 2));
-                    let p = (y * w + x) as usize;
-                    index[p] = hits[k as usize].node;
-                    if !depth.is_empty() {
-                        depth[p] = hits[k as usize].t;
+                    if x < w && y < rows {
+                        rays.dirs[k as usize] = camera.ray_dir(x, y0 + y);
+                        rays.valid |= 1 << k;
                     }
-                    if !cost.is_empty() {
-                        cost[p] = pc.lanes[k as usize];
+                }
+                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
+                let hits = if beam {
+                    T::trace_from::<L, S, _>(store, &rays, near, stop_depth, &mut pc)
+                } else {
+                    T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut pc)
+                };
+                for k in 0..8u32 {
+                    if rays.valid & (1 << k) != 0 {
+                        let (x, y) = (bx + (k & 3), by + (k >> 2));
+                        let p = (y * w + x) as usize;
+                        index[p] = hits[k as usize].node;
+                        if !depth.is_empty() {
+                            depth[p] = hits[k as usize].t;
+                        }
+                        if !cost.is_empty() {
+                            cost[p] = pc.lanes[k as usize];
+                        }
                     }
                 }
             }

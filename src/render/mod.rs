@@ -5,6 +5,7 @@
 //! default camera; [`output`] writes pictures and targets to files; `chart`
 //! (feature `chart`) holds what the charts of `bench` and `accuracy` share.
 
+pub mod beam;
 mod camera;
 #[cfg(feature = "chart")]
 pub mod chart;

@@ -131,6 +131,35 @@ pub trait Traversal: Sync {
         counters: &mut C,
     ) -> [Hit; 8];
 
+    /// [`Traversal::trace_shaped`] for primary rays none of which hits
+    /// anything nearer than the world distance `near` (+∞: they all miss),
+    /// as the beam pass (`render::beam`) bounds it, with the margin it keeps.
+    /// The packet traversals start every ray at the segment parameter
+    /// c = (near − t0)/len instead of 0, and return the same hits, bit for
+    /// bit: the root's t_in is max(0, c), so by induction every node's is
+    /// max(its own, c) — a plane crossing past c is the same clamped quotient,
+    /// and which side of a plane the ray is on at c is the side it is on at
+    /// its own t_in ((a + t·d) rounds monotonically in t) unless the crossing
+    /// is before c. So the nodes that differ are those whose segment began
+    /// before c: at the point at c, which is outside every leaf, stop-depth
+    /// node and stand-in by more than the rounding, so nothing recorded
+    /// differs (a leaf's t_in and t_out, for its shape, included), and a
+    /// zero-length cell at c (the sort bits' tie rule, `packet-fast`'s tie
+    /// path) holds no leaf either. The default ignores `near`, also correct.
+    #[inline(always)]
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        if near == f32::INFINITY {
+            return [Hit::MISS; 8];
+        }
+        Self::trace_shaped::<L, S, C>(store, rays, stop_depth, counters)
+    }
+
     /// [`Traversal::trace_shaped`] with cube leaves.
     #[inline(always)]
     fn trace<S: NodeStore + ?Sized, C: Counters>(

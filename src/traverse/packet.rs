@@ -122,6 +122,8 @@ pub(crate) struct Segments {
     pub len: [f32; 8],
     /// Lanes whose ray meets the root cube.
     pub hit_root: u8,
+    /// The root's t_in per lane: 0, or where [`Segments::start_at`] starts it.
+    pub start: f32x8,
 }
 
 impl Segments {
@@ -170,7 +172,7 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root, start: zero }
     }
 
     /// The set-up of secondary rays, each lane from its own origin and clipped
@@ -218,7 +220,21 @@ impl Segments {
         }
         let t0 = hit.select(t0, zero);
         let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root }
+        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root, start: zero }
+    }
+
+    /// Starts each ray's segment at world distance `near` (the contract of
+    /// [`Traversal::trace_from`]): the root's t_in becomes (near − t0)/len
+    /// where that is past 0, and a lane whose segment ends by then leaves the
+    /// packet (it misses). Lanes with a zero-length segment (NaN) start at 0.
+    #[inline(always)]
+    pub fn start_at(&mut self, near: f32) {
+        if near <= 0.0 {
+            return;
+        }
+        let c = (f32x8::splat(near) - f32x8::new(self.t0)) / f32x8::new(self.len);
+        self.hit_root &= !bits(c.simd_ge(f32x8::ONE));
+        self.start = c.simd_gt(f32x8::ZERO).select(c, f32x8::ZERO);
     }
 
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of
@@ -292,7 +308,7 @@ pub(crate) fn trace_literal<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         return out;
     }
     let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-    stack.push(Entry::root(s));
+    stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;
@@ -394,6 +410,22 @@ impl Traversal for Packet {
             return [Hit::MISS; 8];
         }
         trace_literal::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
+    }
+
+    #[inline(never)]
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        if store.is_empty() {
+            return [Hit::MISS; 8];
+        }
+        let mut seg = Segments::new(store, rays);
+        seg.start_at(near);
+        trace_literal::<L, S, C>(store, &seg, stop_depth, counters)
     }
 
     #[inline(never)]

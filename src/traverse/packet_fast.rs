@@ -53,6 +53,22 @@ impl Traversal for PacketFast {
         trace_segments::<L, S, C>(store, &Segments::new(store, rays), stop_depth, counters)
     }
 
+    #[inline(never)]
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        if store.is_empty() {
+            return [Hit::MISS; 8];
+        }
+        let mut seg = Segments::new(store, rays);
+        seg.start_at(near);
+        trace_segments::<L, S, C>(store, &seg, stop_depth, counters)
+    }
+
     /// The same loops: the shared child order depends on the rays'
     /// directions alone, not on where each starts, so it holds for secondary
     /// rays with their own origins whenever they move one way along each axis
@@ -129,7 +145,7 @@ fn trace_shared<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let [ix, iy, iz] = seg.inv;
     // The nearest child of the last visit goes straight to the next iteration
     // rather than through the stack.
-    stack.push(Entry::root(s));
+    stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
         let r = r & s;

@@ -200,6 +200,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
             depth: ctl.auto_lod || ctl.view.needs_depth(),
             cost: ctl.view.needs_cost(),
             leaf: opts.leaf,
+            ..Targets::default()
         };
         let t_snapshot = Instant::now();
         let store = scene.snapshot();
