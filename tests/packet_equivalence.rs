@@ -39,7 +39,8 @@ fn assert_frames_equal(algo: Algo, leaf: Leaf, name: &str, t: &Octree, cameras: 
     for (i, cam) in cameras.iter().enumerate() {
         for stop in [t.levels, t.levels - 3] {
             let (mut want, mut got) = (Frame::default(), Frame::default());
-            trace_frame(Algo::Scalar, t, cam, stop, targets, &mut want);
+            // The reference without the beam pass, the traversal with it (the default).
+            trace_frame(Algo::Scalar, t, cam, stop, Targets { beam: false, ..targets }, &mut want);
             trace_frame(algo, t, cam, stop, targets, &mut got);
             assert!(want.hit_pixels() > 0, "{name} camera {i}: nothing in view");
             let bad = (0..want.index.len()).find(|&p| {

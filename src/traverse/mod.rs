@@ -134,18 +134,26 @@ pub trait Traversal: Sync {
     /// [`Traversal::trace_shaped`] for primary rays none of which hits
     /// anything nearer than the world distance `near` (+∞: they all miss),
     /// as the beam pass (`render::beam`) bounds it, with the margin it keeps.
-    /// The packet traversals start every ray at the segment parameter
-    /// c = (near − t0)/len instead of 0, and return the same hits, bit for
-    /// bit: the root's t_in is max(0, c), so by induction every node's is
-    /// max(its own, c) — a plane crossing past c is the same clamped quotient,
-    /// and which side of a plane the ray is on at c is the side it is on at
-    /// its own t_in ((a + t·d) rounds monotonically in t) unless the crossing
-    /// is before c. So the nodes that differ are those whose segment began
-    /// before c: at the point at c, which is outside every leaf, stop-depth
-    /// node and stand-in by more than the rounding, so nothing recorded
-    /// differs (a leaf's t_in and t_out, for its shape, included), and a
-    /// zero-length cell at c (the sort bits' tie rule, `packet-fast`'s tie
-    /// path) holds no leaf either. The default ignores `near`, also correct.
+    /// The scalar and packet traversals start each ray at the segment
+    /// parameter c = (near − t0)/len instead of 0 (a lane with c ≥ 1 ends
+    /// before `near`: a miss) and return the same hits, bit for bit.
+    ///
+    /// Why: a hit is t0 + t·len, t the recorded node's t_in (or its shape's
+    /// hit within [t_in, t_out]), and a, d, inv, t0, len do not change, so
+    /// it is enough that the nodes recorded and their [t_in, t_out] do not.
+    /// A node's ends are the root's [c, 1] or plane crossings (plane − a)·inv
+    /// clamped into its parent's. By induction a node whose own t_in is ≥ c
+    /// keeps both ends: a crossing at or past c is the same clamped quotient,
+    /// and the side of a plane the ray is on at c is the side it is on at the
+    /// node's t_in (a + t·d rounds monotonically in t). A node whose own t_in
+    /// is < c is entered at c or not at all, and the point at c is outside
+    /// every leaf, stop-depth node and stand-in by more than that rounding,
+    /// so no such node is recorded (what is entered at c is an inner node or
+    /// nothing, and a zero-length cell at c from the sort bits' tie rule or
+    /// `packet-fast`'s tie path holds no leaf). The first node the plain
+    /// traversal records has t_in at `near` or later, so it keeps its ends
+    /// and is reached in the same order. The default (`esvo`'s) ignores
+    /// `near` but for +∞, also correct.
     #[inline(always)]
     fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,

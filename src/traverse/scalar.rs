@@ -233,7 +233,33 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
-    trace_segment::<L, S, C>(store, &seg, stop_depth, counters)
+    trace_segment::<L, S, C>(store, &seg, 0.0, stop_depth, counters)
+}
+
+/// [`trace_ray_shaped`] for a ray that hits nothing nearer than the world
+/// distance `near` ([`Traversal::trace_from`]): the segment starts at
+/// (near − t0)/len, as the packet traversals start theirs.
+#[inline]
+pub fn trace_ray_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    near: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> Hit {
+    if store.is_empty() {
+        return Hit::MISS;
+    }
+    let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
+        return Hit::MISS;
+    };
+    let c = if near > 0.0 { (near - seg.t0) / seg.len } else { 0.0 };
+    if c >= 1.0 {
+        return Hit::MISS;
+    }
+    // NaN (a zero-length segment at `near`) starts at 0.
+    trace_segment::<L, S, C>(store, &seg, if c > 0.0 { c } else { 0.0 }, stop_depth, counters)
 }
 
 /// Traces one secondary ray, from `origin` along `dir` as far as `t_max`
@@ -255,7 +281,7 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
     };
     // Secondary rays see leaves as cubes (a shadow or AO ray starts two
     // voxels off the surface, outside the leaves whose shapes it leaves).
-    trace_segment::<super::Cube, S, C>(store, &seg, stop_depth, counters)
+    trace_segment::<super::Cube, S, C>(store, &seg, 0.0, stop_depth, counters)
 }
 
 /// The traversal loop along a segment (primary or secondary), leaves hit as
@@ -264,11 +290,12 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
 fn trace_segment<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segment,
+    start: f32,
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
     let mut stack = [Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
-    stack[0] = Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 1.0 };
+    stack[0] = Entry { node: 0, depth_slot: 0, tin: start, tout: 1.0 };
     // The centre planes of the node visited last at each depth.
     let mut path = [[0.0f32; 3]; crate::util::morton::MAX_LEVELS as usize + 1];
     let mut sp = 1usize;
@@ -360,6 +387,18 @@ impl Traversal for Scalar {
         counters: &mut C,
     ) -> [Hit; 8] {
         super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
+    }
+
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        super::each_lane(rays, counters, |o, d, c| {
+            trace_ray_from::<L, S, _>(store, o, d, near, stop_depth, c)
+        })
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
