@@ -47,6 +47,8 @@ pub struct Record {
     pub algo: &'static str,
     /// The leaf shape (`--leaf`).
     pub leaf: &'static str,
+    /// Whether primary rays started at the beam pass's distances (`--no-beam`).
+    pub beam: bool,
     pub width: u32,
     pub height: u32,
     pub fps: f64,
@@ -93,13 +95,14 @@ pub struct Step<'a> {
 /// warm-up one, each record giving the median. Runs on the
 /// current rayon pool, whose size the caller gives as `threads`; `progress`
 /// hears of each record before it is timed, and once more when all are done.
-/// Leaves are hit as `leaf`.
+/// Leaves are hit as `leaf`; `beam` turns the beam pass on ([`Targets::beam`]).
 pub fn measure(
     models: &[Model],
     resolutions: &[(u32, u32)],
     frames: usize,
     threads: usize,
     leaf: Leaf,
+    beam: bool,
     mut progress: impl FnMut(Step),
 ) -> Vec<Record> {
     let cpu = cpu_name();
@@ -113,7 +116,7 @@ pub fn measure(
                 let done = records.len();
                 progress(Step { done, total, model: &m.name, algo, width: w, height: h });
                 let camera = Camera::framing(&m.tree.root, w, h);
-                let (stop, targets) = (m.tree.levels, Targets { leaf, ..Targets::default() });
+                let (stop, targets) = (m.tree.levels, Targets { leaf, beam, ..Targets::default() });
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, frames);
                 let median = stats::median(&ms);
@@ -122,6 +125,7 @@ pub fn measure(
                     model: m.name.clone(),
                     algo: algo.name(),
                     leaf: leaf.name(),
+                    beam,
                     width: w,
                     height: h,
                     fps: 1e3 / median,
@@ -217,7 +221,7 @@ mod tests {
         let models = [Model::virtualize("bunny".into(), tree).unwrap()];
         let resolutions = [(16, 12), (8, 6)];
         let mut steps = Vec::new();
-        let records = measure(&models, &resolutions, 1, 1, Leaf::Cube, |s| {
+        let records = measure(&models, &resolutions, 1, 1, Leaf::Cube, true, |s| {
             steps.push((s.done, s.total, s.algo, s.width))
         });
         let total = Algo::ALL.len() * resolutions.len();

@@ -26,6 +26,10 @@ pub(crate) struct BenchArgs {
     /// What a ray hits in a leaf [default: cube].
     #[arg(long, value_parser = leaf_parser())]
     leaf: Option<Leaf>,
+    /// Trace primary rays without the beam pass (the same pictures), for
+    /// comparing speed.
+    #[arg(long)]
+    no_beam: bool,
     /// Worker threads; 0 is one per core.
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
@@ -86,7 +90,9 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
 
     let bar = stderr_bar("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}");
     let records = pool.install(|| {
-        measure(&models, &a.resolutions, a.frames, threads, a.leaf.unwrap_or_default(), |s| show(&bar, s))
+        measure(&models, &a.resolutions, a.frames, threads, a.leaf.unwrap_or_default(), !a.no_beam, |s| {
+            show(&bar, s)
+        })
     });
     bar.finish_and_clear();
     let table = table(&models, &records, &a.resolutions);
