@@ -74,12 +74,8 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     let mut jump_resident: Option<f64> = None;
     // The depth target drives the level of detail, so streaming always fills it.
     let view: View = a.view.into();
-    let targets = Targets {
-        depth: true,
-        cost: view.needs_cost(),
-        leaf: a.leaf.unwrap_or_default(),
-        ..Targets::default()
-    };
+    let targets =
+        Targets { depth: true, cost: view.needs_cost(), leaf: a.leaf.unwrap_or_default(), beam: !a.no_beam };
     let mut frame = Frame::default();
     let mut ms = Vec::new();
     let mut filled_at: Option<f64> = None;
@@ -186,7 +182,8 @@ pub(crate) fn run(args: RenderArgs) -> Result<()> {
     );
     if a.json {
         let j = serde_json::json!({
-            "summary": true, "input": path, "algo": algo.name(), "width": a.width, "height": a.height,
+            "summary": true, "input": path, "algo": algo.name(), "beam": targets.beam,
+            "width": a.width, "height": a.height,
             "threads": threads, "frames": n, "best_ms": best, "median_ms": median,
             "mrays_per_s": rays / median / 1e3, "hit_pixels": frame.hit_pixels(),
             "resident_bytes": last_snapshot.resident_bytes(), "pages_resident": last_snapshot.pages_resident,

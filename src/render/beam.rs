@@ -1,10 +1,10 @@
 //! The beam pass: a conservative start distance for each block of primary
 //! rays, so that their traversal skips the empty space in front of the model.
 //!
-//! Laine and Karras's beam optimisation (ESVO, "Efficient Sparse Voxel
-//! Octrees", section 6, thesis 2.3.1) casts a coarse ray per block corner and
-//! starts each pixel's ray at the corners' smallest distance; corner rays can
-//! let geometry slip between them. This pass is conservative instead: it walks
+//! Laine and Karras's beam optimisation ("Efficient Sparse Voxel Octrees",
+//! 2010, their `Render.cu`; the thesis describes their traversal in 2.3.1)
+//! casts a coarse ray per block corner and starts each pixel's ray at the
+//! corners' smallest distance; corner rays can let geometry slip between them. This pass is conservative instead: it walks
 //! the octree with the block's frustum and returns a distance that no point
 //! of the model a ray of the block can hit is nearer than.
 //!
