@@ -44,9 +44,10 @@ pub const PULL_BACK: f64 = 1e-4;
 /// A node is refined no further once its edge is at most this many times the
 /// block's angular width at the node's distance. Finer walks cost more and
 /// skip more: on the framed dragon (512×384, 16×8 blocks, callgrind, the
-/// portable build) frames took 388, 383 and 381 M instructions at 0.5, 0.25
-/// and 0.125, and 391 M at 0 (to the stop depth), against 423 M without
-/// the beam.
+/// portable build) the frame's tracing took 388, 383 and 381 M instructions
+/// at 0.5, 0.25 and 0.125, and 391 M at 0 (to the stop depth), against 423 M
+/// without the beam (a first version of the walk); with this one, 0.0625
+/// took 1.1 M more than 0.125.
 pub const REFINE: f64 = 0.125;
 
 /// The four inward side planes (normals through the eye) of the pyramid of a
@@ -125,17 +126,21 @@ pub fn block_bound<S: NodeStore + ?Sized>(store: &S, frustum: &BlockFrustum, sto
     let k2 = k * k;
     // Squared distances throughout: no square root per node.
     let mut best2 = f64::INFINITY;
-    // (node, depth, box corner); a node replaces itself by at most 8 children.
-    let mut stack: Stack<(u32, u32, DVec3), { 8 * 24 }> = Stack::new();
-    stack.push((0, 0, root_lo));
-    while let Some((node, depth, lo)) = stack.pop() {
-        let size = root_size * f64::from_bits(((1023 - depth as i64) as u64) << 52);
-        let hi = lo + DVec3::splat(size);
-        let d = (lo - eye).max(eye - hi).max(DVec3::ZERO);
-        let dist2 = d.length_squared();
-        if dist2 >= best2 || !frustum.may_touch(lo, size) {
+    // Boxes the pyramid may meet, with their squared distances: (node,
+    // depth, corner, distance²); a node replaces itself by at most 8 children.
+    let dist2_of = |lo: DVec3, size: f64| {
+        (lo - eye).max(eye - (lo + DVec3::splat(size))).max(DVec3::ZERO).length_squared()
+    };
+    let mut stack: Stack<(u32, u32, DVec3, f64), { 8 * 24 }> = Stack::new();
+    if frustum.may_touch(root_lo, root_size) {
+        stack.push((0, 0, root_lo, dist2_of(root_lo, root_size)));
+    }
+    while let Some((node, depth, lo, dist2)) = stack.pop() {
+        // `best2` may have shrunk since the push.
+        if dist2 >= best2 {
             continue;
         }
+        let size = root_size * f64::from_bits(((1023 - depth as i64) as u64) << 52);
         // At the stop depth the node is not read: the traversal takes it as a leaf.
         let refined = size * size <= k2 * dist2;
         let tn = (depth < stop_depth && !refined).then(|| store.node(node));
@@ -163,7 +168,11 @@ pub fn block_bound<S: NodeStore + ?Sized>(store: &S, frustum: &BlockFrustum, sto
             }
             // A set index bit is the lower half (geom's convention).
             let off = |bit: usize| if slot & bit != 0 { 0.0 } else { half };
-            stack.push((tn.child(slot), depth + 1, lo + DVec3::new(off(4), off(2), off(1))));
+            let clo = lo + DVec3::new(off(4), off(2), off(1));
+            let d2 = dist2_of(clo, half);
+            if d2 < best2 && frustum.may_touch(clo, half) {
+                stack.push((tn.child(slot), depth + 1, clo, d2));
+            }
         }
     }
     best2.sqrt()
