@@ -139,6 +139,10 @@ pub(crate) struct RenderArgs {
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     pub(crate) json: bool,
+    /// Trace primary rays without the beam pass (its start distances): the
+    /// same picture, for comparing speed.
+    #[arg(long)]
+    pub(crate) no_beam: bool,
     /// Count node visits (slower): adds lane occupancy, regroup splits per
     /// packet and node visits per ray to the report and the JSON.
     #[arg(long, conflicts_with = "stream")]
@@ -296,6 +300,7 @@ fn render<S: NodeStore>(
         cost: a.stats || view.needs_cost(),
         leaf,
         lod: a.lod.unwrap_or(0.0),
+        beam: !a.no_beam,
     };
 
     let mut frame = Frame::default();
@@ -420,6 +425,7 @@ fn render<S: NodeStore>(
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
+            "beam": targets.beam,
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {

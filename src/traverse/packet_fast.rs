@@ -51,7 +51,7 @@ impl Traversal for PacketFast {
             return [Hit::MISS; 8];
         }
         if rays.lod > 0.0 {
-            return trace_lod::<L, S, C>(store, rays, stop_depth, counters);
+            return trace_lod_rays::<L, S, C>(store, rays, stop_depth, counters);
         }
         trace_segments::<L, false, S, C>(
             store,
@@ -60,6 +60,25 @@ impl Traversal for PacketFast {
             stop_depth,
             counters,
         )
+    }
+
+    #[inline(never)]
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        if store.is_empty() {
+            return [Hit::MISS; 8];
+        }
+        let mut seg = Segments::new(store, rays);
+        seg.start_at(near);
+        if rays.lod > 0.0 {
+            return trace_lod::<L, S, C>(store, &seg, rays.lod, stop_depth, counters);
+        }
+        trace_segments::<L, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -89,12 +108,24 @@ impl Traversal for PacketFast {
 #[inline(never)]
 fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
+    seg: &Segments,
+    lod: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    trace_segments::<L, true, S, C>(store, seg, &LodLines::new(store, seg, lod), stop_depth, counters)
+}
+
+/// [`trace_lod`] from the rays, out of line too: renders without level of
+/// detail then run the code they ran before it.
+#[inline(never)]
+fn trace_lod_rays<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
     rays: &RayPacket,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
-    let seg = Segments::new(store, rays);
-    trace_segments::<L, true, S, C>(store, &seg, &LodLines::new(store, &seg, rays.lod), stop_depth, counters)
+    trace_lod::<L, S, C>(store, &Segments::new(store, rays), rays.lod, stop_depth, counters)
 }
 
 /// The loops from a packet's segments: one child order for the whole packet
@@ -157,7 +188,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
     let [ix, iy, iz] = seg.inv;
     // The nearest child of the last visit goes straight to the next iteration
     // rather than through the stack.
-    stack.push(Entry::root(s));
+    stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
         let mut r = r & s;

@@ -265,7 +265,7 @@ pub fn trace_ray_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&store.root_cube(), origin, dir) else {
         return Hit::MISS;
     };
-    trace_segment::<L, false, S, C>(store, &seg, stop_depth, counters)
+    trace_segment::<L, false, S, C>(store, &seg, 0.0, stop_depth, counters)
 }
 
 /// [`trace_ray_shaped`] with level of detail: the ray also stops at the first
@@ -281,10 +281,22 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     lod: f32,
     counters: &mut C,
 ) -> Hit {
-    // Not above 0 (NaN included) is off.
-    if lod.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return trace_ray_shaped::<L, S, C>(store, origin, dir, stop_depth, counters);
-    }
+    trace_ray_from::<L, S, C>(store, origin, dir, 0.0, stop_depth, lod, counters)
+}
+
+/// [`trace_ray_lod`] for a ray that hits nothing nearer than the world
+/// distance `near` ([`Traversal::trace_from`]): the segment starts at
+/// (near − t0)/len, as the packet traversals start theirs.
+#[inline]
+pub fn trace_ray_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    origin: Vec3,
+    dir: Vec3,
+    near: f32,
+    stop_depth: u32,
+    lod: f32,
+    counters: &mut C,
+) -> Hit {
     if store.is_empty() {
         return Hit::MISS;
     }
@@ -292,9 +304,18 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     let Some(seg) = Segment::new(&cube, origin, dir) else {
         return Hit::MISS;
     };
-    // A copy of the loop of its own: without level of detail the test
-    // compiles away.
-    trace_segment::<L, true, S, C>(store, &seg.with_lod(&cube, lod), stop_depth, counters)
+    let c = if near > 0.0 { (near - seg.t0) / seg.len } else { 0.0 };
+    if c >= 1.0 {
+        return Hit::MISS;
+    }
+    // NaN (a zero-length segment at `near`) starts at 0.
+    let start = if c > 0.0 { c } else { 0.0 };
+    // Not above 0 (NaN included) is off. A copy of the loop of its own: without
+    // level of detail the test compiles away.
+    if lod.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return trace_segment::<L, false, S, C>(store, &seg, start, stop_depth, counters);
+    }
+    trace_segment::<L, true, S, C>(store, &seg.with_lod(&cube, lod), start, stop_depth, counters)
 }
 
 /// [`Scalar::trace_shaped`] with level of detail, out of line (see
@@ -329,7 +350,7 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
     };
     // Secondary rays see leaves as cubes (a shadow or AO ray starts two
     // voxels off the surface, outside the leaves whose shapes it leaves).
-    trace_segment::<super::Cube, false, S, C>(store, &seg, stop_depth, counters)
+    trace_segment::<super::Cube, false, S, C>(store, &seg, 0.0, stop_depth, counters)
 }
 
 /// The traversal loop along a segment (primary or secondary), leaves hit as
@@ -338,11 +359,12 @@ pub fn trace_ray_to<S: NodeStore + ?Sized, C: Counters>(
 fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segment,
+    start: f32,
     stop_depth: u32,
     counters: &mut C,
 ) -> Hit {
     let mut stack = [Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 0.0 }; STACK_SIZE];
-    stack[0] = Entry { node: 0, depth_slot: 0, tin: 0.0, tout: 1.0 };
+    stack[0] = Entry { node: 0, depth_slot: 0, tin: start, tout: 1.0 };
     // The centre planes of the node visited last at each depth.
     let mut path = [[0.0f32; 3]; crate::util::morton::MAX_LEVELS as usize + 1];
     let mut sp = 1usize;
@@ -438,6 +460,19 @@ impl Traversal for Scalar {
             return trace_lanes_lod::<L, S, C>(store, rays, stop_depth, counters);
         }
         super::each_lane(rays, counters, |o, d, c| trace_ray_shaped::<L, S, _>(store, o, d, stop_depth, c))
+    }
+
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        let lod = rays.lod;
+        super::each_lane(rays, counters, |o, d, c| {
+            trace_ray_from::<L, S, _>(store, o, d, near, stop_depth, lod, c)
+        })
     }
 
     fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(

@@ -205,6 +205,7 @@ pub fn run<S: Scene>(scene: &S, opts: Options) -> Result<(), ViewerError> {
             cost: ctl.view.needs_cost(),
             leaf: opts.leaf,
             lod: if ctl.auto_lod { ctl.lod } else { 0.0 },
+            ..Targets::default()
         };
         let t_snapshot = Instant::now();
         let store = scene.snapshot();
