@@ -455,19 +455,7 @@ impl Traversal for Packet {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        if rays.lod > 0.0 {
-            return trace_lod_rays::<L, S, C>(store, rays, stop_depth, counters);
-        }
-        trace_literal::<L, false, S, C>(
-            store,
-            &Segments::new(store, rays),
-            &LodLines::OFF,
-            stop_depth,
-            counters,
-        )
+        trace_packet::<Self, L, S, C>(store, rays, stop_depth, counters)
     }
 
     #[inline(never)]
@@ -478,15 +466,7 @@ impl Traversal for Packet {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        let mut seg = Segments::new(store, rays);
-        seg.start_at(near);
-        if rays.lod > 0.0 {
-            return trace_lod::<L, S, C>(store, &seg, rays.lod, stop_depth, counters);
-        }
-        trace_literal::<L, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+        trace_packet_from::<Self, L, S, C>(store, rays, near, stop_depth, counters)
     }
 
     #[inline(never)]
@@ -496,38 +476,116 @@ impl Traversal for Packet {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        let seg = Segments::new_secondary(store, rays);
-        trace_literal::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+        trace_packet_secondary::<Self, S, C>(store, rays, stop_depth, counters)
     }
 }
 
-/// [`Packet::trace_shaped`] with level of detail: its own copy of the loop,
-/// out of line, so that the copy without it compiles as it did before.
+impl PacketLoop for Packet {
+    #[inline(always)]
+    fn run<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        seg: &Segments,
+        lod: &LodLines,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        trace_literal::<L, LOD, S, C>(store, seg, lod, stop_depth, counters)
+    }
+}
+
+/// The loop a packet traversal runs on a packet's segments (the literal
+/// traversal's regrouping, or `packet-fast`'s shared child order): the two
+/// share their set-ups, below, through it.
+pub(crate) trait PacketLoop {
+    /// The rays of `seg` down to `stop_depth`, and with `LOD` where `lod`
+    /// stops them.
+    fn run<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        seg: &Segments,
+        lod: &LodLines,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8];
+}
+
+/// [`Traversal::trace_shaped`] of the packet traversal `P`.
+#[inline(always)]
+pub(crate) fn trace_packet<P: PacketLoop, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    if store.is_empty() {
+        return [Hit::MISS; 8];
+    }
+    if rays.lod > 0.0 {
+        return trace_lod_rays::<P, L, S, C>(store, rays, stop_depth, counters);
+    }
+    P::run::<L, false, S, C>(store, &Segments::new(store, rays), &LodLines::OFF, stop_depth, counters)
+}
+
+/// [`Traversal::trace_from`] of the packet traversal `P`.
+#[inline(always)]
+pub(crate) fn trace_packet_from<P: PacketLoop, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    near: f32,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    if store.is_empty() {
+        return [Hit::MISS; 8];
+    }
+    let mut seg = Segments::new(store, rays);
+    seg.start_at(near);
+    if rays.lod > 0.0 {
+        return trace_lod::<P, L, S, C>(store, &seg, rays.lod, stop_depth, counters);
+    }
+    P::run::<L, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+}
+
+/// [`Traversal::trace_secondary`] of the packet traversal `P`.
+#[inline(always)]
+pub(crate) fn trace_packet_secondary<P: PacketLoop, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &SecondaryPacket,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    if store.is_empty() {
+        return [Hit::MISS; 8];
+    }
+    // Secondary rays see leaves as cubes (see the module doc of `traverse`).
+    let seg = Segments::new_secondary(store, rays);
+    P::run::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+}
+
+/// A packet traversal with level of detail: its own copy of the loop, out of
+/// line, so that the copy without it compiles as it did before (with both
+/// inlined in one function, `packet-fast`'s renders without level of detail
+/// took 1.5 % more instructions).
 #[inline(never)]
-fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_lod<P: PacketLoop, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Segments,
     lod: f32,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
-    trace_literal::<L, true, S, C>(store, seg, &LodLines::new(store, seg, lod), stop_depth, counters)
+    P::run::<L, true, S, C>(store, seg, &LodLines::new(store, seg, lod), stop_depth, counters)
 }
 
 /// [`trace_lod`] from the rays, out of line too: renders without level of
 /// detail then run the code they ran before it.
 #[inline(never)]
-fn trace_lod_rays<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_lod_rays<P: PacketLoop, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     rays: &RayPacket,
     stop_depth: u32,
     counters: &mut C,
 ) -> [Hit; 8] {
-    trace_lod::<L, S, C>(store, &Segments::new(store, rays), rays.lod, stop_depth, counters)
+    trace_lod::<P, L, S, C>(store, &Segments::new(store, rays), rays.lod, stop_depth, counters)
 }
 
 /// PUSH-CHILD-NODES for the group `q`, which shares the entry and exit children

@@ -24,10 +24,13 @@
 //! The equivalence tests hold it to the scalar traversal bit for bit.
 
 use super::leaf::LeafShape;
-use super::packet::{trace_literal, Entry, LodLines, Segments, Stack, PACKET_STACK};
+use super::packet::{
+    trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
+    Segments, Stack, PACKET_STACK,
+};
 use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
-use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
+use super::{Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
 
 /// The packet traversal with one shared child order.
@@ -47,19 +50,7 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        if rays.lod > 0.0 {
-            return trace_lod_rays::<L, S, C>(store, rays, stop_depth, counters);
-        }
-        trace_segments::<L, false, S, C>(
-            store,
-            &Segments::new(store, rays),
-            &LodLines::OFF,
-            stop_depth,
-            counters,
-        )
+        trace_packet::<Self, L, S, C>(store, rays, stop_depth, counters)
     }
 
     #[inline(never)]
@@ -70,15 +61,7 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        let mut seg = Segments::new(store, rays);
-        seg.start_at(near);
-        if rays.lod > 0.0 {
-            return trace_lod::<L, S, C>(store, &seg, rays.lod, stop_depth, counters);
-        }
-        trace_segments::<L, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+        trace_packet_from::<Self, L, S, C>(store, rays, near, stop_depth, counters)
     }
 
     /// The same loops: the shared child order depends on the rays'
@@ -92,40 +75,21 @@ impl Traversal for PacketFast {
         stop_depth: u32,
         counters: &mut C,
     ) -> [Hit; 8] {
-        if store.is_empty() {
-            return [Hit::MISS; 8];
-        }
-        // Secondary rays see leaves as cubes (see the module doc of `traverse`).
-        let seg = Segments::new_secondary(store, rays);
-        trace_segments::<Cube, false, S, C>(store, &seg, &LodLines::OFF, stop_depth, counters)
+        trace_packet_secondary::<Self, S, C>(store, rays, stop_depth, counters)
     }
 }
 
-/// [`PacketFast::trace_shaped`] with level of detail: its own copy of the
-/// loops, out of line, so that the copy without it compiles as it did before
-/// (with both inlined in one function, renders without level of detail took
-/// 1.5 % more instructions).
-#[inline(never)]
-fn trace_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
-    store: &S,
-    seg: &Segments,
-    lod: f32,
-    stop_depth: u32,
-    counters: &mut C,
-) -> [Hit; 8] {
-    trace_segments::<L, true, S, C>(store, seg, &LodLines::new(store, seg, lod), stop_depth, counters)
-}
-
-/// [`trace_lod`] from the rays, out of line too: renders without level of
-/// detail then run the code they ran before it.
-#[inline(never)]
-fn trace_lod_rays<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
-    store: &S,
-    rays: &RayPacket,
-    stop_depth: u32,
-    counters: &mut C,
-) -> [Hit; 8] {
-    trace_lod::<L, S, C>(store, &Segments::new(store, rays), rays.lod, stop_depth, counters)
+impl PacketLoop for PacketFast {
+    #[inline(always)]
+    fn run<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        seg: &Segments,
+        lod: &LodLines,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        trace_segments::<L, LOD, S, C>(store, seg, lod, stop_depth, counters)
+    }
 }
 
 /// The loops from a packet's segments: one child order for the whole packet
