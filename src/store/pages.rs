@@ -122,8 +122,13 @@ pub struct Snapshot {
 impl Snapshot {
     #[inline(always)]
     fn address(&self, index: u32) -> usize {
-        let slot = self.table[(index >> self.shift) as usize] as usize;
-        (slot << self.shift) | (index & ((1 << self.shift) - 1)) as usize
+        self.address_in(self.table[(index >> self.shift) as usize], index)
+    }
+
+    /// Where node `index` lies in the pools if its page is in slot `slot`.
+    #[inline(always)]
+    fn address_in(&self, slot: u32, index: u32) -> usize {
+        ((slot as usize) << self.shift) | (index & ((1 << self.shift) - 1)) as usize
     }
 
     /// Bytes of node data resident in this snapshot.
@@ -144,7 +149,7 @@ impl NodeStore for Snapshot {
         let Some(&slot) = self.table.get((index >> self.shift) as usize) else {
             return;
         };
-        let at = ((slot as usize) << self.shift) | (index & ((1 << self.shift) - 1)) as usize;
+        let at = self.address_in(slot, index);
         self.pools.nodes.prefetch(at);
         self.pools.attrs.prefetch(at);
     }

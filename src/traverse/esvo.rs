@@ -110,7 +110,7 @@ pub fn trace_ray_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 }
 
 /// [`Esvo::trace_shaped`] with level of detail, out of line (see
-/// `packet_fast::trace_lod`).
+/// `packet::trace_lod`).
 #[inline(never)]
 fn trace_lanes_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,

@@ -319,7 +319,7 @@ pub fn trace_ray_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 }
 
 /// [`Scalar::trace_shaped`] with level of detail, out of line (see
-/// `packet_fast::trace_lod`).
+/// `packet::trace_lod`).
 #[inline(never)]
 fn trace_lanes_lod<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
