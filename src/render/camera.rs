@@ -75,6 +75,31 @@ impl Camera {
         Vec3::new(f.x + sx * r.x + sy * u.x, f.y + sx * r.y + sy * u.y, f.z + sx * r.z + sy * u.z).normalize()
     }
 
+    /// [`Camera::ray_dir`] for the 4×2 pixels from (`x0`, `y0`), lane k at
+    /// (x0 + k mod 4, y0 + k div 4) as the traversals' packets take them,
+    /// bit for bit: the same operations in the same order (glam's normalize is
+    /// v · (1 / √(x² + y² + z²))), eight lanes per instruction. Per ray the
+    /// scalar form paid two divisions, a square root and a third division
+    /// one at a time.
+    #[inline(always)]
+    pub fn ray_dirs_4x2(&self, x0: u32, y0: u32) -> [Vec3; 8] {
+        use wide::f32x8;
+        let pixel = |k: u32| ((x0 + (k & 3)) as f32, (y0 + (k >> 2)) as f32);
+        let lanes = [0, 1, 2, 3, 4, 5, 6, 7].map(pixel);
+        let (x, y) = (f32x8::new(lanes.map(|p| p.0)), f32x8::new(lanes.map(|p| p.1)));
+        let (w, h) = (f32x8::splat(self.width as f32), f32x8::splat(self.height as f32));
+        let (one, two, half) = (f32x8::ONE, f32x8::splat(2.0), f32x8::splat(0.5));
+        let t = f32x8::splat(self.tan_half);
+        let sx = (two * ((x + half) / w) - one) * t * f32x8::splat(self.aspect);
+        let sy = (one - two * ((y + half) / h)) * t;
+        let (f, r, u) = (self.forward, self.right, self.true_up);
+        let axis = |f: f32, r: f32, u: f32| f32x8::splat(f) + sx * f32x8::splat(r) + sy * f32x8::splat(u);
+        let (dx, dy, dz) = (axis(f.x, r.x, u.x), axis(f.y, r.y, u.y), axis(f.z, r.z, u.z));
+        let rcp = one / (dx * dx + dy * dy + dz * dz).sqrt();
+        let (dx, dy, dz) = ((dx * rcp).to_array(), (dy * rcp).to_array(), (dz * rcp).to_array());
+        [0, 1, 2, 3, 4, 5, 6, 7].map(|k| Vec3::new(dx[k], dy[k], dz[k]))
+    }
+
     /// The view frustum as five inward-facing planes (n, d), n·x + d ≥ 0 inside:
     /// left, right, top, bottom, and the plane through the eye facing forward.
     pub fn frustum_planes(&self) -> [[f32; 4]; 5] {
@@ -151,6 +176,34 @@ mod tests {
         // Pixel (0,0) centre: sx = (2·0.125 − 1)·1·2 = −1.5, sy = 0.5.
         let want = Vec3::new(-1.5, 0.5, -1.0).normalize();
         assert!((tl - want).length() < 1e-6);
+    }
+
+    #[test]
+    fn packets_of_ray_directions_are_the_single_rays_bit_for_bit() {
+        let mut seed = 11u64;
+        let mut next = |m: u32| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 33) as u32) % m
+        };
+        for _ in 0..200 {
+            let f = |v: u32| v as f32 * 0.37 - 3.0;
+            let eye = Vec3::new(f(next(20)), f(next(20)), f(next(20))) * 10f32.powi(next(9) as i32 - 4);
+            let target = eye + Vec3::new(f(next(20)) + 0.1, f(next(20)), f(next(20)));
+            let (w, h) = (1 + next(2000), 1 + next(1500));
+            let c = Camera::new(eye, target, Vec3::Y, 1.0 + next(170) as f32, w, h);
+            for _ in 0..20 {
+                let (x0, y0) = (next(w + 4), next(h + 2));
+                let got = c.ray_dirs_4x2(x0, y0);
+                for (k, d) in got.iter().enumerate() {
+                    let want = c.ray_dir(x0 + (k as u32 & 3), y0 + (k as u32 >> 2));
+                    assert_eq!(
+                        d.to_array().map(f32::to_bits),
+                        want.to_array().map(f32::to_bits),
+                        "{c:?} {x0} {y0} {k}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

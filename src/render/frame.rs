@@ -259,12 +259,14 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         };
         for by in (0..rows).step_by(2) {
             for bx in (block_x..block_x1).step_by(4) {
-                let mut rays = RayPacket { origin: camera.eye, dirs: [glam::Vec3::Z; 8], valid: 0, lod };
+                let mut rays =
+                    RayPacket { origin: camera.eye, dirs: camera.ray_dirs_4x2(bx, y0 + by), valid: 0, lod };
                 for k in 0..8u32 {
                     let (x, y) = (bx + (k & 3), by + (k >> 2));
                     if x < w && y < rows {
-                        rays.dirs[k as usize] = camera.ray_dir(x, y0 + y);
                         rays.valid |= 1 << k;
+                    } else {
+                        rays.dirs[k as usize] = glam::Vec3::Z;
                     }
                 }
                 let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
