@@ -241,11 +241,16 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let resident = store.children_resident(tn.first_child);
         let mut order = flip_bits(touched & present, flip);
         let halves = ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch };
-        if depth + 1 == stop_depth {
-            // The children are at the stop depth: each is hit (as a cube, or
-            // tested for its shape) where the stack would pop it, without
-            // the push and the pop. That is 4 % of a frame's time with
-            // cubes and 2 % with planes (the framed dragon at 10 levels).
+        // Where every ray stops at the node's children, by the stop depth or
+        // by its level of detail (at the node's t_in already, so at each
+        // child's, which is no nearer: the footprint grows along the ray),
+        // each child is hit (as a cube, or tested for its shape) where the
+        // stack would pop it, without the push and the pop. That is 4 % of
+        // a frame's time with cubes and 2 % with planes (the framed dragon at
+        // 10 levels).
+        let stop =
+            depth + 1 == stop_depth || (LOD && depth + 1 < stop_depth && lod.stops(depth + 1, tin, r) == r);
+        if stop {
             s = stop_children::<L, S, C>(
                 store, seg, &e, &tn, resident, order, flip, &halves, s, counters, out,
             );
