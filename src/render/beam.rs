@@ -41,6 +41,7 @@ use super::Camera;
 use crate::octree::NodeStore;
 use crate::traverse::packet::Stack;
 use glam::DVec3;
+use wide::f64x4;
 
 /// Relative pull-back of the bound, of (distance + root edge).
 pub const PULL_BACK: f64 = 1e-4;
@@ -68,6 +69,9 @@ pub struct BlockFrustum {
     /// Per normal, the sum of its positive components.
     pub positive: [f64; 4],
     pub angle: f64,
+    /// The normals' components and `positive`, one plane per lane, for
+    /// [`BlockFrustum::may_touch`].
+    lanes: [f64x4; 4],
 }
 
 impl BlockFrustum {
@@ -98,17 +102,29 @@ impl BlockFrustum {
         });
         let angle = (c[0].angle_between(c[2])).max(c[1].angle_between(c[3]));
         let positive = normals.map(|n| n.max(DVec3::ZERO).element_sum());
-        BlockFrustum { eye: camera.eye.as_dvec3(), normals, positive, angle }
+        let lanes = [
+            f64x4::new(normals.map(|n| n.x)),
+            f64x4::new(normals.map(|n| n.y)),
+            f64x4::new(normals.map(|n| n.z)),
+            f64x4::new(positive),
+        ];
+        BlockFrustum { eye: camera.eye.as_dvec3(), normals, positive, angle, lanes }
     }
 
     /// False only when the box `[lo, lo + size]³` lies wholly outside one side
     /// plane (so the pyramid does not meet it): its corner furthest along the
     /// plane's normal n is lo + size·(n_k > 0), so n·(that − eye) is
     /// n·(lo − eye) + size·Σ max(n_k, 0).
+    ///
+    /// The four planes are the four lanes of one vector expression, with
+    /// the operations of `n.dot(rel) + size * positive` in their order.
     #[inline]
     pub fn may_touch(&self, lo: DVec3, size: f64) -> bool {
         let rel = lo - self.eye;
-        (0..4).all(|i| self.normals[i].dot(rel) + size * self.positive[i] >= 0.0)
+        let [nx, ny, nz, positive] = self.lanes;
+        let s = f64x4::splat;
+        let v = nx * s(rel.x) + ny * s(rel.y) + nz * s(rel.z) + s(size) * positive;
+        v.simd_ge(f64x4::ZERO).all()
     }
 }
 
