@@ -22,6 +22,10 @@
 //! bits skip. Tied rays (rare: edges and corners) take the scalar's list instead.
 //! Packets whose rays move both ways along an axis run the literal traversal.
 //! The equivalence tests hold it to the scalar traversal bit for bit.
+//!
+//! Children no ray descends into (at the stop depth, or where every ray's
+//! level of detail stops it) are not pushed: they are taken front to back in
+//! their parent's visit, in the order the stack would pop them.
 
 use super::leaf::LeafShape;
 use super::packet::{
