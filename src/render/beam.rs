@@ -169,9 +169,7 @@ pub fn block_bound<S: NodeStore + ?Sized>(
     let mut best2 = f64::INFINITY;
     // Boxes the pyramid may meet, with their squared distances: (node,
     // depth, corner, distance²); a node replaces itself by at most 8 children.
-    let dist2_of = |lo: DVec3, size: f64| {
-        (lo - eye).max(eye - (lo + DVec3::splat(size))).max(DVec3::ZERO).length_squared()
-    };
+    let dist2_of = |lo: DVec3, size: f64| dist2_of_box(eye, lo, size);
     let mut stack: Stack<(u32, u32, DVec3, f64), { 8 * 24 }> = Stack::new();
     if frustum.may_touch(root_lo, root_size) {
         stack.push((0, 0, root_lo, dist2_of(root_lo, root_size)));
@@ -202,21 +200,81 @@ pub fn block_bound<S: NodeStore + ?Sized>(
         // roughly far to near, lets the near ones tighten `best2` early.
         let code =
             ((eye.x < mid.x) as usize) << 2 | ((eye.y < mid.y) as usize) << 1 | (eye.z < mid.z) as usize;
+        let children = Children::of(frustum, lo, half);
+        let keep = tn.child_mask & children.touched & children.nearer_than(best2);
         for i in (0..8).rev() {
             let slot = i ^ code;
-            if !tn.has_child(slot) {
-                continue;
-            }
-            // A set index bit is the lower half (geom's convention).
-            let off = |bit: usize| if slot & bit != 0 { 0.0 } else { half };
-            let clo = lo + DVec3::new(off(4), off(2), off(1));
-            let d2 = dist2_of(clo, half);
-            if d2 < best2 && frustum.may_touch(clo, half) {
-                stack.push((tn.child(slot), depth + 1, clo, d2));
+            if keep & (1 << slot) != 0 {
+                stack.push((tn.child(slot), depth + 1, children.corner(slot), children.dist2[slot]));
             }
         }
     }
     best2.sqrt()
+}
+
+/// Squared Euclidean distance from `eye` to the box `[lo, lo + size]³`.
+#[inline(always)]
+fn dist2_of_box(eye: DVec3, lo: DVec3, size: f64) -> f64 {
+    (lo - eye).max(eye - (lo + DVec3::splat(size))).max(DVec3::ZERO).length_squared()
+}
+
+/// A node's eight children (by slot) for the walk: their corners, squared
+/// distances from the eye and whether the pyramid may meet them, four slots
+/// per f64x4 with each lane's operations those of [`BlockFrustum::may_touch`]
+/// and glam's `DVec3` arithmetic of one child in the same order, so the walk
+/// is the one a child at a time made, at a third of the instructions.
+struct Children {
+    x: [f64x4; 2],
+    y: [f64x4; 2],
+    z: [f64x4; 2],
+    dist2: [f64; 8],
+    /// Bit per slot: the pyramid may meet the child.
+    touched: u8,
+}
+
+impl Children {
+    #[inline(always)]
+    fn of(frustum: &BlockFrustum, lo: DVec3, half: f64) -> Children {
+        let s = f64x4::splat;
+        let (h, zero) = (half, 0.0);
+        // A set index bit is the lower half (geom's convention): slot bit 4
+        // is x, 2 is y, 1 is z; slots 0–3 in the first vector.
+        let x = [s(lo.x) + s(h), s(lo.x) + s(zero)];
+        let y = [s(lo.y) + f64x4::new([h, h, zero, zero]); 2];
+        let z = [s(lo.z) + f64x4::new([h, zero, h, zero]); 2];
+        let eye = frustum.eye;
+        let [nx, ny, nz, positive] = frustum.lanes.map(|v| v.to_array());
+        let mut dist2 = [0.0; 8];
+        let mut touched = 0u8;
+        for v in 0..2 {
+            let (rx, ry, rz) = (x[v] - s(eye.x), y[v] - s(eye.y), z[v] - s(eye.z));
+            // glam's max, `if a > b { a } else { b }`, lane by lane.
+            let max = |a: f64x4, b: f64x4| a.simd_gt(b).select(a, b);
+            let gap = |r: f64x4, c: f64x4, e: f64| max(max(r, s(e) - (c + s(half))), f64x4::ZERO);
+            let (gx, gy, gz) = (gap(rx, x[v], eye.x), gap(ry, y[v], eye.y), gap(rz, z[v], eye.z));
+            let d2 = gx * gx + gy * gy + gz * gz;
+            dist2[4 * v..4 * v + 4].copy_from_slice(&d2.to_array());
+            let mut all = f64x4::splat(f64::from_bits(u64::MAX));
+            for i in 0..4 {
+                let side = s(nx[i]) * rx + s(ny[i]) * ry + s(nz[i]) * rz + s(half) * s(positive[i]);
+                all &= side.simd_ge(f64x4::ZERO);
+            }
+            touched |= (all.to_bitmask() as u8) << (4 * v);
+        }
+        Children { x, y, z, dist2, touched }
+    }
+
+    /// Bit per slot: the child is nearer than `best2`.
+    #[inline(always)]
+    fn nearer_than(&self, best2: f64) -> u8 {
+        (0..8).fold(0u8, |m, slot| m | ((self.dist2[slot] < best2) as u8) << slot)
+    }
+
+    #[inline(always)]
+    fn corner(&self, slot: usize) -> DVec3 {
+        let (v, k) = (slot >> 2, slot & 3);
+        DVec3::new(self.x[v].to_array()[k], self.y[v].to_array()[k], self.z[v].to_array()[k])
+    }
 }
 
 /// The start distance handed to the traversal for a block: the bound pulled
@@ -248,6 +306,40 @@ mod tests {
     use crate::traverse::testing::*;
     use crate::traverse::{scalar::Scalar, trace_one, Algo, Leaf};
     use glam::Vec3;
+
+    /// The eight-slot vector form gives each child's corner, distance and
+    /// side-plane test exactly as one child's DVec3 arithmetic does.
+    #[test]
+    fn children_in_vectors_are_the_one_child_arithmetic_bit_for_bit() {
+        let mut rng = Rng(31);
+        let mut f = |scale: f64| (rng.below(2001) as f64 - 1000.0) * scale;
+        let mut seen = [0u32; 2];
+        for _ in 0..2000 {
+            let eye = Vec3::new(f(1e-3) as f32, f(1e-3) as f32, f(1e-3) as f32);
+            let target = eye + Vec3::new(f(1e-3) as f32, f(1e-3) as f32, 1.0 + f(1e-3) as f32);
+            let cam = Camera::new(eye, target, Vec3::Y, 40.0, 64, 48);
+            let frustum = BlockFrustum::of_block(&cam, 16, 8, 32, 16);
+            let half = 2f64.powi(-(f(0.01).abs() as i32));
+            // Near the block's rays, so that both outcomes are common.
+            let ahead = (target - eye).as_dvec3() * (0.5 + f(1e-3).abs());
+            let lo = eye.as_dvec3() + ahead + DVec3::new(f(1e-4), f(1e-4), f(1e-4)) - DVec3::splat(half);
+            let children = Children::of(&frustum, lo, half);
+            for slot in 0..8 {
+                let off = |bit: usize| if slot & bit != 0 { 0.0 } else { half };
+                let clo = lo + DVec3::new(off(4), off(2), off(1));
+                assert_eq!(
+                    children.corner(slot).to_array().map(f64::to_bits),
+                    clo.to_array().map(f64::to_bits)
+                );
+                assert_eq!(children.dist2[slot].to_bits(), dist2_of_box(frustum.eye, clo, half).to_bits());
+                let scalar = (0..4)
+                    .all(|i| frustum.normals[i].dot(clo - frustum.eye) + half * frustum.positive[i] >= 0.0);
+                assert_eq!(children.touched >> slot & 1 != 0, scalar, "slot {slot}");
+                seen[scalar as usize] += 1;
+            }
+        }
+        assert!(seen[0] > 1000 && seen[1] > 1000, "both outcomes: {seen:?}");
+    }
 
     /// Every box a ray can stop in: the stop-depth nodes and shallower leaves.
     fn terminal_boxes(t: &Octree, stop: u32) -> Vec<(DVec3, f64)> {
