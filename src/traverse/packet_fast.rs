@@ -224,13 +224,12 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let (lo_x, hi_x) = halves(lin_x, lout_x, tx, flip & 4 != 0);
         let (lo_y, hi_y) = halves(lin_y, lout_y, ty, flip & 2 != 0);
         let (lo_z, hi_z) = halves(lin_z, lout_z, tz, flip & 1 != 0);
-        // Only a ray crossing two planes can tie; most visits have none.
+        // Only a ray crossing two planes can tie. The three compares cost
+        // less than a branch on whether any ray crosses two, which near the
+        // root is taken about as often as not.
         let (cxy, cyz, cxz) = (cx & cy, cy & cz, cx & cz);
-        let tied = if r & (cxy | cyz | cxz) == 0 {
-            0
-        } else {
-            r & ((bits(tx.simd_eq(ty)) & cxy) | (bits(ty.simd_eq(tz)) & cyz) | (bits(tx.simd_eq(tz)) & cxz))
-        };
+        let tied =
+            r & ((bits(tx.simd_eq(ty)) & cxy) | (bits(ty.simd_eq(tz)) & cyz) | (bits(tx.simd_eq(tz)) & cxz));
         let keep = if tied == 0 {
             [0xffu8; 8]
         } else {
