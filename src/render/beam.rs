@@ -169,10 +169,9 @@ pub fn block_bound<S: NodeStore + ?Sized>(
     let mut best2 = f64::INFINITY;
     // Boxes the pyramid may meet, with their squared distances: (node,
     // depth, corner, distance²); a node replaces itself by at most 8 children.
-    let dist2_of = |lo: DVec3, size: f64| dist2_of_box(eye, lo, size);
     let mut stack: Stack<(u32, u32, DVec3, f64), { 8 * 24 }> = Stack::new();
     if frustum.may_touch(root_lo, root_size) {
-        stack.push((0, 0, root_lo, dist2_of(root_lo, root_size)));
+        stack.push((0, 0, root_lo, dist2_of_box(eye, root_lo, root_size)));
     }
     while let Some((node, depth, lo, dist2)) = stack.pop() {
         // `best2` may have shrunk since the push.

@@ -249,15 +249,17 @@ impl Segments {
         }
     }
 
-    /// The rays of `r` that hit the shape `L` of the leaf `leaf` (the node
-    /// `node` at `depth` with centre planes `centre`; unless `read`, as at
-    /// the stop depth, read from `store`, and a cube unless a leaf of the
-    /// tree) within [`tin`, `tout`],
+    /// The rays of `r` that hit a node the traversal takes as a leaf, the
+    /// visit every packet loop makes of one: for cubes and stand-ins (`depth`
+    /// = [`STAND_IN`]) the whole of `r` at its entry; else the rays that hit
+    /// the shape `L` of the leaf `leaf` (the node `node` at `depth` with
+    /// centre planes `centre`; unless `read`, as at the stop depth, read from
+    /// `store`, and a cube unless a leaf of the tree) within [`tin`, `tout`],
     /// recorded at the shape's hit; the scalar traversal's test, lane by lane
     /// on the same bits. Returns the lanes recorded.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    pub fn record_shape<L: LeafShape, S: NodeStore + ?Sized>(
+    pub fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
         &self,
         store: &S,
         read: bool,
@@ -270,6 +272,10 @@ impl Segments {
         tout: f32x8,
         mut r: u8,
     ) -> u8 {
+        if L::IS_CUBE || depth == STAND_IN {
+            self.record(out, node, tin, r);
+            return r;
+        }
         // At the stop depth only a leaf of the tree has a shape.
         let leaf = &if read { *leaf } else { store.node(node) };
         if !leaf.is_leaf() {
@@ -364,12 +370,7 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
         let read = depth < stop_depth && !(LOD && small == r);
         let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            let done = if L::IS_CUBE || depth == STAND_IN {
-                seg.record(&mut out, node, tin, r);
-                r
-            } else {
-                seg.record_shape::<L, S>(store, read, &mut out, node, &tn, depth, planes, tin, tout, r)
-            };
+            let done = seg.record_leaf::<L, S>(store, read, &mut out, node, &tn, depth, planes, tin, tout, r);
             s ^= done;
             if s == 0 {
                 break;

@@ -32,7 +32,7 @@ use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
     Segments, Stack, PACKET_STACK,
 };
-use super::scalar::{push_back_to_front, sort_bits, STAND_IN};
+use super::scalar::{push_back_to_front, sort_bits};
 use super::simd::{bits, f32x8, lanes, vmax, vmin};
 use super::{Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
@@ -170,12 +170,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let read = depth < stop_depth && !(LOD && small == r);
         let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            let done = if L::IS_CUBE || depth == STAND_IN {
-                seg.record(out, node, tin, r);
-                r
-            } else {
-                seg.record_shape::<L, S>(store, read, out, node, &tn, depth, planes, tin, tout, r)
-            };
+            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, planes, tin, tout, r);
             s ^= done;
             if s == 0 {
                 return;
@@ -327,24 +322,19 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         }
         counters.visit(m);
         let child = e.child(tn, resident, c, tin, tout, m);
-        let done = if L::IS_CUBE || child.depth == STAND_IN {
-            seg.record(out, child.node, tin, m);
-            m
-        } else {
-            let unread = Descriptor::default();
-            seg.record_shape::<L, S>(
-                store,
-                false,
-                out,
-                child.node,
-                &unread,
-                child.depth,
-                child.planes,
-                tin,
-                tout,
-                m,
-            )
-        };
+        let unread = Descriptor::default();
+        let done = seg.record_leaf::<L, S>(
+            store,
+            false,
+            out,
+            child.node,
+            &unread,
+            child.depth,
+            child.planes,
+            tin,
+            tout,
+            m,
+        );
         s ^= done;
         if s == 0 {
             break;
