@@ -116,10 +116,14 @@ pub fn child_planes(planes: [f32; 3], depth: u32, slot: usize) -> [f32; 3] {
 /// [`child_planes`] with the parent's `q` = [`half_edge`]`(depth)` given, for a
 /// traversal that pushes several children of one node: `p + (−q)` is `p − q`
 /// exactly, so this is the same float arithmetic without a branch per axis.
+/// The sign is the slot's bit moved into q's sign bit: written as `if`, the
+/// compiler kept a branch per axis, which the slot order defeats (callgrind's
+/// branch simulation, plane leaves on the framed 10-level dragon: 39 % of a
+/// frame's mispredicted branches).
 #[inline(always)]
 pub fn offset_planes(planes: [f32; 3], q: f32, slot: usize) -> [f32; 3] {
-    let s = |bit: usize| if slot & bit != 0 { -q } else { q };
-    [planes[0] + s(4), planes[1] + s(2), planes[2] + s(1)]
+    let s = |shift: u32| f32::from_bits(q.to_bits() ^ ((((slot >> shift) & 1) as u32) << 31));
+    [planes[0] + s(2), planes[1] + s(1), planes[2] + s(0)]
 }
 
 // Plane leaves (issue 11, `traverse::leaf`): the slab a leaf stores in its
