@@ -149,6 +149,19 @@ pub trait NodeStore: Sync {
     /// changes nothing else.
     #[inline(always)]
     fn prefetch(&self, _index: u32) {}
+    /// Where the siblings from `first_child`, whose page is resident, lie,
+    /// for [`NodeStore::sibling`]: they never straddle a page, so a
+    /// traversal that reads several of them looks the page up once.
+    #[inline(always)]
+    fn siblings_at(&self, first_child: u32) -> usize {
+        first_child as usize
+    }
+    /// The descriptor `offset` nodes after the first of the siblings at `at`
+    /// ([`NodeStore::siblings_at`]): [`NodeStore::node`] of that index.
+    #[inline(always)]
+    fn sibling(&self, at: usize, offset: u32) -> Descriptor {
+        self.node((at + offset as usize) as u32)
+    }
     fn attributes(&self, index: u32) -> Attributes;
     fn root_cube(&self) -> RootCube;
     fn levels(&self) -> u32;

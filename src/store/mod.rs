@@ -219,6 +219,35 @@ mod tests {
         }
     }
 
+    /// Siblings read through one page look-up are the nodes their indices
+    /// name, in the flat octree and in full and partly loaded snapshots.
+    #[test]
+    fn siblings_read_at_one_lookup_are_the_nodes_by_index() {
+        use crate::octree::NodeStore;
+        let t = sample(5, 10);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        file::write(&t, &p, 16).unwrap();
+        let full = Loader::open_full(&p).unwrap().snapshot();
+        let partial = Loader::open(&p, Some(3 * pages::page_bytes(16))).unwrap().snapshot();
+        let stores: [&dyn NodeStore; 3] = [&t, &*full, &*partial];
+        let mut checked = 0;
+        for store in stores {
+            for i in 0..t.node_count() as u32 {
+                let d = t.node(i);
+                if d.is_leaf() || !store.children_resident(d.first_child) || !store.children_resident(i) {
+                    continue;
+                }
+                let at = store.siblings_at(d.first_child);
+                for k in 0..d.child_count() {
+                    assert_eq!(store.sibling(at, k), store.node(d.first_child + k), "node {i}, child {k}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 3 * 8, "only {checked} siblings checked");
+    }
+
     #[test]
     fn damaged_link_tables_are_errors_not_panics() {
         let t = sample(5, 10);

@@ -154,6 +154,14 @@ impl NodeStore for Snapshot {
         self.pools.attrs.prefetch(at);
     }
     #[inline(always)]
+    fn siblings_at(&self, first_child: u32) -> usize {
+        self.address(first_child)
+    }
+    #[inline(always)]
+    fn sibling(&self, at: usize, offset: u32) -> Descriptor {
+        *self.pools.nodes.get(at + offset as usize)
+    }
+    #[inline(always)]
     fn children_resident(&self, first_child: u32) -> bool {
         // Every page's descriptors were checked when it was read: a node's
         // children lie in one page of the table.
