@@ -193,19 +193,28 @@ mod tests {
         }
     }
 
+    type Snap = std::sync::Arc<pages::Snapshot>;
+
+    /// A sample tree, and a full and a partial snapshot of it from a file of
+    /// 16-node pages (only the root's page resident in the partial one: most
+    /// indices are in pages not loaded), with the folder holding the file.
+    fn sample_stores() -> (Octree, Snap, Snap, tempfile::TempDir) {
+        let t = sample(5, 10);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.svo");
+        file::write(&t, &p, 16).unwrap();
+        let full = Loader::open_full(&p).unwrap().snapshot();
+        let partial = Loader::open(&p, Some(3 * pages::page_bytes(16))).unwrap().snapshot();
+        (t, full, partial, dir)
+    }
+
     /// A prefetch hint is only a hint: for any index (resident, in a page not
     /// loaded, past the last node) it reads nothing and panics nowhere, and
     /// the nodes read after it are the same.
     #[test]
     fn prefetching_any_index_changes_nothing() {
         use crate::octree::NodeStore;
-        let t = sample(5, 10);
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("t.svo");
-        file::write(&t, &p, 16).unwrap();
-        let full = Loader::open_full(&p).unwrap().snapshot();
-        // Only the root's page resident: most indices are in pages not loaded.
-        let partial = Loader::open(&p, Some(3 * pages::page_bytes(16))).unwrap().snapshot();
+        let (t, full, partial, _dir) = sample_stores();
         let n = t.node_count() as u32;
         for i in (0..n + 40).chain([u32::MAX - 1, u32::MAX]) {
             full.prefetch(i);
@@ -224,12 +233,7 @@ mod tests {
     #[test]
     fn siblings_read_at_one_lookup_are_the_nodes_by_index() {
         use crate::octree::NodeStore;
-        let t = sample(5, 10);
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("t.svo");
-        file::write(&t, &p, 16).unwrap();
-        let full = Loader::open_full(&p).unwrap().snapshot();
-        let partial = Loader::open(&p, Some(3 * pages::page_bytes(16))).unwrap().snapshot();
+        let (t, full, partial, _dir) = sample_stores();
         let stores: [&dyn NodeStore; 3] = [&t, &*full, &*partial];
         let mut checked = 0;
         for store in stores {
