@@ -239,7 +239,7 @@ mod tests {
         for store in stores {
             for i in 0..t.node_count() as u32 {
                 let d = t.node(i);
-                if d.is_leaf() || !store.children_resident(d.first_child) || !store.children_resident(i) {
+                if d.is_leaf() || !store.children_resident(d.first_child) {
                     continue;
                 }
                 let at = store.siblings_at(d.first_child);

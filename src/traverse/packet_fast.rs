@@ -314,7 +314,7 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     // Shapes read the children's descriptors: one page look-up for all of
     // them (framed dragon at 10 levels, plane leaves, one thread, side by
     // side: 0.98x the time of a look-up per child).
-    let at = if L::IS_CUBE || !resident { 0 } else { store.siblings_at(tn.first_child) };
+    let at = (!L::IS_CUBE && resident).then(|| store.siblings_at(tn.first_child));
     while order != 0 {
         let i = 7 - order.leading_zeros() as usize;
         order ^= 1 << i;
@@ -327,10 +327,9 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         counters.visit(m);
         let child = e.child(tn, resident, c, tin, tout, m);
         // A shape needs the child's descriptor; cubes never read it.
-        let (read, leaf) = if L::IS_CUBE || !resident {
-            (false, Descriptor::default())
-        } else {
-            (true, store.sibling(at, child.node - tn.first_child))
+        let (read, leaf) = match at {
+            Some(at) => (true, store.sibling(at, child.node - tn.first_child)),
+            None => (false, Descriptor::default()),
         };
         let done = seg.record_leaf::<L, S>(
             store,
