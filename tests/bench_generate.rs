@@ -46,6 +46,8 @@ fn bench_json_has_a_record_per_model_algo_and_resolution_and_draws_a_chart() {
         "30",
         "--threads",
         "1",
+        "--warmup",
+        "0.01",
         "--json",
         "--chart",
         chart.to_str().unwrap(),
@@ -72,6 +74,8 @@ fn bench_json_has_a_record_per_model_algo_and_resolution_and_draws_a_chart() {
         assert!(r["fps"].as_f64().unwrap() > 0.0 && r["disk_bytes"].as_u64().unwrap() > 0);
         assert_eq!(r["levels"], 5);
         assert_eq!(r["threads"], 1);
+        assert_eq!(r["warmup_s"].as_f64(), Some(f64::from(0.01f32)));
+        assert!(r["warmup_frames"].as_u64().unwrap() >= 1, "one warm-up frame at least: {r}");
     }
     for algo in Algo::ALL {
         for model in ["bundled bunny", "hairball"] {

@@ -108,6 +108,9 @@ fn voxelize_info_render_round_trip_with_targets() {
     ])));
     assert_eq!(j["frames"], 2);
     assert_eq!(j["threads"], 1);
+    // More than one timed frame: a warm-up of WARM_UP_S first, of one frame at least.
+    assert_eq!(j["warmup_s"], svocast::render::WARM_UP_S);
+    assert!(j["warmup_frames"].as_u64().unwrap() >= 1, "{j}");
     let depth = std::fs::read(&pfm).unwrap();
     let (pw, ph, depth) = svocast::util::pfm::decode(&depth).expect("valid PFM");
     assert_eq!((pw, ph), (w, h));
@@ -396,6 +399,7 @@ fn messages_say_what_is_wrong_and_what_was_done() {
         ("--lod", "0", "positive finite factor"),
         ("--lod", "inf", "positive finite factor"),
         ("--lod", "fine", "expected a number"),
+        ("--warmup", "-1", "0 or more seconds"),
     ] {
         let o = svocast(&["render", flag, value, "-o", s(&png)]);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -413,7 +417,11 @@ fn messages_say_what_is_wrong_and_what_was_done() {
     let o = svocast(&[&["render", "-o", s(&png), "--threads", "1", "--frames", "2"], &small[..]].concat());
     ok(&o);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains(", 1 thread, 2 frames:"), "{err}");
+    assert!(err.contains(", 1 thread, 2 frames after "), "{err}");
+    assert!(err.contains("warm-up frame") && err.contains("(0.5 s):"), "{err}");
+    let o = svocast(&[&["render", "-o", s(&png), "--frames", "2", "--warmup", "0"], &small[..]].concat());
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stderr).contains(" 2 frames:"), "no warm-up with --warmup 0");
     // --lod alone is factor 1, in the JSON; a factor is the factor.
     for (lod, want) in [(&[][..], None), (&["--lod"][..], Some(1.0)), (&["--lod", "2.5"][..], Some(2.5))] {
         let o = svocast(&[&["render", "-o", s(&png), "--json"], lod, &small[..]].concat());

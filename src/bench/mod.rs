@@ -12,7 +12,7 @@
 pub mod chart;
 
 use crate::octree::Octree;
-use crate::render::{time_frames, Camera, Frame, Targets};
+use crate::render::{time_frames, warm_up, Camera, Frame, Targets};
 use crate::store::{file, Loader, SvoError};
 use crate::traverse::{Algo, Leaf};
 use crate::util::stats;
@@ -61,7 +61,20 @@ pub struct Record {
     pub threads: usize,
     pub levels: u32,
     pub frames: usize,
+    /// The warm-up before the timed frames ([`Timing::warmup_s`]) and the
+    /// frames it took.
+    pub warmup_s: f64,
+    pub warmup_frames: usize,
     pub cpu: String,
+}
+
+/// How [`measure`] times each figure: `frames` timed frames (the median is
+/// the figure), after one untimed frame and then untimed ones until
+/// `warmup_s` seconds have passed ([`crate::render::WARM_UP_S`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Timing {
+    pub frames: usize,
+    pub warmup_s: f64,
 }
 
 /// The CPU's model name as /proc/cpuinfo gives it.
@@ -99,7 +112,7 @@ pub struct Step<'a> {
 pub fn measure(
     models: &[Model],
     resolutions: &[(u32, u32)],
-    frames: usize,
+    timing: Timing,
     threads: usize,
     leaf: Leaf,
     beam: bool,
@@ -117,8 +130,11 @@ pub fn measure(
                 progress(Step { done, total, model: &m.name, algo, width: w, height: h });
                 let camera = Camera::framing(&m.tree.root, w, h);
                 let (stop, targets) = (m.tree.levels, Targets { leaf, beam, ..Targets::default() });
+                // One warm-up frame at least, as before there was a warm-up time.
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
-                let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, frames);
+                let warmup_frames =
+                    1 + warm_up(algo, &*snapshot, &camera, stop, targets, &mut frame, timing.warmup_s);
+                let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, timing.frames);
                 let median = stats::median(&ms);
                 let rays = (w as f64) * (h as f64);
                 records.push(Record {
@@ -137,7 +153,9 @@ pub fn measure(
                     nodes: m.tree.node_count(),
                     threads,
                     levels: m.tree.levels,
-                    frames,
+                    frames: timing.frames,
+                    warmup_s: timing.warmup_s,
+                    warmup_frames,
                     cpu: cpu.clone(),
                 });
             }
@@ -159,7 +177,8 @@ pub fn measure(
 /// The records as the thesis's table: models in columns, memory and frame
 /// rates in rows.
 pub fn table(models: &[Model], records: &[Record], resolutions: &[(u32, u32)]) -> String {
-    let (threads, frames) = records.first().map_or((0, 0), |r| (r.threads, r.frames));
+    let (threads, frames, warmup) =
+        records.first().map_or((0, 0, 0.0), |r| (r.threads, r.frames, r.warmup_s));
     let cpu = records.first().map_or_else(cpu_name, |r| r.cpu.clone());
     let mb = |b: u64| format!("{:.2} MB", b as f64 / 1e6);
     let mut rows: Vec<(String, Vec<String>)> = vec![
@@ -191,7 +210,7 @@ pub fn table(models: &[Model], records: &[Record], resolutions: &[(u32, u32)]) -
         .collect();
     let levels: Vec<String> = models.iter().map(|m| m.tree.levels.to_string()).collect();
     let mut out = format!(
-        "Table 5.1: benchmark table for our octree models ({} levels; {threads} threads, {cpu}; median of {frames} frames after a warm-up)\n",
+        "Table 5.1: benchmark table for our octree models ({} levels; {threads} threads, {cpu}; median of {frames} frames after a warm-up of {warmup} s)\n",
         levels.join("/")
     );
     let line = |label: &str, cells: &[String]| {
@@ -221,9 +240,10 @@ mod tests {
         let models = [Model::virtualize("bunny".into(), tree).unwrap()];
         let resolutions = [(16, 12), (8, 6)];
         let mut steps = Vec::new();
-        let records = measure(&models, &resolutions, 1, 1, Leaf::Cube, true, |s| {
-            steps.push((s.done, s.total, s.algo, s.width))
-        });
+        let records =
+            measure(&models, &resolutions, Timing { frames: 1, warmup_s: 0.0 }, 1, Leaf::Cube, true, |s| {
+                steps.push((s.done, s.total, s.algo, s.width))
+            });
         let total = Algo::ALL.len() * resolutions.len();
         assert_eq!(records.len(), total);
         assert_eq!(steps.len(), total + 1, "one step per record and one at the end");

@@ -3,14 +3,14 @@
 //! (library module `accuracy`).
 
 use super::args::{check_input, check_output_not_input, show};
-use super::args::{leaf_parser, parse_levels, parse_positive, parse_side, parse_threads};
+use super::args::{leaf_parser, parse_levels, parse_positive, parse_seconds, parse_side, parse_threads};
 use super::{stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use svocast::accuracy::{cameras, error_image, voxel_size, Errors, Reference, Summary};
 use svocast::mesh::Mesh;
 use svocast::render::output::write_rgb_image;
-use svocast::render::{model_bounds, time_frames, trace_frame, Frame, Targets};
+use svocast::render::{model_bounds, time_frames, trace_frame, warm_up, Frame, Targets, WARM_UP_S};
 use svocast::store::file;
 use svocast::traverse::{Algo, Leaf};
 use svocast::util::{plural, stats::median, temp::TempPath};
@@ -45,6 +45,11 @@ pub(crate) struct AccuracyArgs {
     /// Timed frames per camera for Mrays/s (the median is taken).
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = parse_positive, allow_negative_numbers = true)]
     frames: usize,
+    /// Before each camera's timed frames, trace untimed ones for this long, so
+    /// that the timed ones are steady-state [default: 0.5 when --frames is
+    /// above 1, else 0].
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds, allow_negative_numbers = true)]
+    warmup: Option<f32>,
     /// Worker threads; 0 is one per core.
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: usize,
@@ -104,6 +109,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             .with_context(|| format!("{}: cannot create --error-image", dir.display()))?;
     }
     let (threads, pool) = thread_pool(a.threads)?;
+    let warm_s = a.warmup.map_or(if a.frames > 1 { WARM_UP_S } else { 0.0 }, f64::from);
     let mesh = Mesh::load(&a.mesh)?;
     let t = std::time::Instant::now();
     let reference = pool.install(|| Reference::new(&mesh));
@@ -167,15 +173,9 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             let voxel = voxel_size(&tree.root, levels);
             for (k, (cam, truth)) in cams.0.iter().zip(&cams.1).enumerate() {
                 pool.install(|| {
-                    let t = time_frames(
-                        algo,
-                        &tree,
-                        cam,
-                        stop_depth,
-                        Targets { depth: false, cost: false, leaf, ..Targets::default() },
-                        &mut frame,
-                        a.frames,
-                    );
+                    let targets = Targets { depth: false, cost: false, leaf, ..Targets::default() };
+                    warm_up(algo, &tree, cam, stop_depth, targets, &mut frame, warm_s);
+                    let t = time_frames(algo, &tree, cam, stop_depth, targets, &mut frame, a.frames);
                     ms += median(&t);
                     trace_frame(
                         algo,

@@ -1,13 +1,14 @@
 //! `svocast bench`: the thesis's Table 5.1 for this machine (library module
 //! `bench`), on the bundled bunny (or `--model`) and the generated hairball.
 
-use super::args::{leaf_parser, parse_levels, parse_positive, parse_threads};
+use super::args::{leaf_parser, parse_levels, parse_positive, parse_seconds, parse_threads};
 use super::{is_svo, load_input, stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use std::path::PathBuf;
-use svocast::bench::{measure, table, Model, Step};
+use svocast::bench::{measure, table, Model, Step, Timing};
 use svocast::generate::{hairball, HairballOptions};
+use svocast::render::WARM_UP_S;
 use svocast::traverse::Leaf;
 use svocast::util::plural;
 
@@ -20,9 +21,13 @@ pub(crate) struct BenchArgs {
     /// Octree depth of the voxelized models, 1 to 21 (the thesis used 9).
     #[arg(long, value_name = "N", default_value_t = 9, value_parser = parse_levels, allow_negative_numbers = true)]
     levels: u32,
-    /// Timed frames per figure (the median is reported), after one warm-up frame.
+    /// Timed frames per figure (the median is reported), after the warm-up.
     #[arg(long, value_name = "N", default_value_t = 10, value_parser = parse_positive, allow_negative_numbers = true)]
     frames: usize,
+    /// Before each figure's timed frames, one untimed frame and then more
+    /// until this long has passed, so that the timed ones are steady-state.
+    #[arg(long, value_name = "SECONDS", default_value_t = WARM_UP_S as f32, value_parser = parse_seconds, allow_negative_numbers = true)]
+    warmup: f32,
     /// What a ray hits in a leaf [default: cube].
     #[arg(long, value_parser = leaf_parser())]
     leaf: Option<Leaf>,
@@ -60,10 +65,11 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 pub(crate) fn run(a: BenchArgs) -> Result<()> {
     let (threads, pool) = thread_pool(a.threads)?;
     eprintln!(
-        "svocast bench: 2 models, {} traversals, {} resolutions, {} each after a warm-up, {}",
+        "svocast bench: 2 models, {} traversals, {} resolutions, {} each after a warm-up of {} s, {}",
         svocast::traverse::Algo::ALL.len(),
         a.resolutions.len(),
         plural(a.frames, "frame"),
+        a.warmup,
         plural(threads, "thread")
     );
 
@@ -90,7 +96,8 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
 
     let bar = stderr_bar("timing {bar:30} {pos}/{len} figures, {elapsed} (eta {eta}): {msg}");
     let records = pool.install(|| {
-        measure(&models, &a.resolutions, a.frames, threads, a.leaf.unwrap_or_default(), !a.no_beam, |s| {
+        let timing = Timing { frames: a.frames, warmup_s: f64::from(a.warmup) };
+        measure(&models, &a.resolutions, timing, threads, a.leaf.unwrap_or_default(), !a.no_beam, |s| {
             show(&bar, s)
         })
     });

@@ -12,7 +12,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 use svocast::accuracy::Reference;
 use svocast::octree::{NodeStore, Octree};
-use svocast::render::{output, shade, time_frames, Frame, ImageFormat, Shading, Targets, View};
+use svocast::render::{
+    output, shade, time_frames, warm_up, Frame, ImageFormat, Shading, Targets, View, WARM_UP_S,
+};
 use svocast::scene::compare::{compare_light, LightComparison};
 use svocast::scene::effects::{
     shade_scene, trace_scene, EffectBuffers, FrameSpec, Lighting, Pass, SceneView,
@@ -121,6 +123,10 @@ pub(crate) struct RenderArgs {
     /// Render this many frames and report timings.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = parse_positive, allow_negative_numbers = true)]
     pub(crate) frames: usize,
+    /// Before timing, trace untimed frames for this long, so the timed ones are
+    /// steady-state [default: 0.5 when --frames is above 1, else 0].
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds, allow_negative_numbers = true)]
+    pub(crate) warmup: Option<f32>,
     /// Octree depth when INPUT is a mesh, 1 to 21 [default: 9].
     #[arg(long, value_name = "N", value_parser = parse_levels, allow_negative_numbers = true)]
     pub(crate) levels: Option<u32>,
@@ -324,8 +330,11 @@ fn render<S: NodeStore>(
         l
     });
     let mut buffers = EffectBuffers::default();
+    let warm_s = a.warmup.map_or(if a.frames > 1 { WARM_UP_S } else { 0.0 }, f64::from);
+    let mut warm_frames = 0;
     let (ms, mut passes, shade_ms) = match &lighting {
         None => {
+            warm_frames = pool.install(|| warm_up(algo, store, &camera, stop, targets, &mut frame, warm_s));
             let ms = pool.install(|| time_frames(algo, store, &camera, stop, targets, &mut frame, a.frames));
             let t_shade = Instant::now();
             pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
@@ -342,6 +351,11 @@ fn render<S: NodeStore>(
             // Each frame runs every pass; a pass's figure is its median.
             let mut runs: Vec<Vec<Pass>> = Vec::new();
             let mut ms = Vec::new();
+            let t = Instant::now();
+            while t.elapsed().as_secs_f64() < warm_s {
+                pool.install(|| trace_scene(store, &spec, &mut frame, &mut buffers));
+                warm_frames += 1;
+            }
             for _ in 0..a.frames {
                 let t = Instant::now();
                 runs.push(pool.install(|| trace_scene(store, &spec, &mut frame, &mut buffers)));
@@ -374,7 +388,11 @@ fn render<S: NodeStore>(
         leaf.name(),
         a.lod.map(|f| format!(" with level of detail x{f}")).unwrap_or_default(),
         plural(threads, "thread"),
-        plural(a.frames, "frame"),
+        if warm_frames > 0 {
+            format!("{} after {} ({warm_s} s)", plural(a.frames, "frame"), plural(warm_frames, "warm-up frame"))
+        } else {
+            plural(a.frames, "frame")
+        },
         rays / median / 1e3,
         a.output.display()
     );
@@ -425,7 +443,7 @@ fn render<S: NodeStore>(
             "mrays_per_s": rays / median / 1e3, "hit_pixels": hits, "shade_ms": shade_ms,
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
-            "beam": targets.beam,
+            "beam": targets.beam, "warmup_s": warm_s, "warmup_frames": warm_frames,
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {

@@ -94,6 +94,39 @@ pub fn trace_frame<S: NodeStore + ?Sized>(
     algo.dispatch(TraceFrame { store, camera, stop_depth, targets, frame })
 }
 
+/// How long the timing commands (`render --frames`, `bench`, `accuracy`)
+/// trace untimed frames before the timed ones, by default.
+///
+/// On the 2-core machine the figures come from, the first frames traced on
+/// two threads take up to twice the steady time for about the first 0.3 s of
+/// work (the dragon at 8 levels, framed: 44–54 ms, then 26–27), whether or
+/// not the cores were busy in another process just before; on one thread
+/// they do not. 0.2 s of warm-up frames did not always remove it, 0.5 s did (4 runs of 4), and a
+/// 0.5 s pause after the warm-up brought a little of it back. A viewer's
+/// frames, and the thesis's and Embree's figures, are steady-state ones.
+pub const WARM_UP_S: f64 = 0.5;
+
+/// Traces untimed frames until `seconds` have passed (none for 0), so that
+/// frames timed next are steady-state ones ([`WARM_UP_S`]); returns how many.
+#[allow(clippy::too_many_arguments)]
+pub fn warm_up<S: NodeStore + ?Sized>(
+    algo: Algo,
+    store: &S,
+    camera: &Camera,
+    stop_depth: u32,
+    targets: Targets,
+    frame: &mut Frame,
+    seconds: f64,
+) -> usize {
+    let t = std::time::Instant::now();
+    let mut n = 0;
+    while t.elapsed().as_secs_f64() < seconds {
+        trace_frame(algo, store, camera, stop_depth, targets, frame);
+        n += 1;
+    }
+    n
+}
+
 /// [`trace_frame`] `frames` times, returning each frame's wall-clock time in
 /// milliseconds (the tracing only, not the shading).
 pub fn time_frames<S: NodeStore + ?Sized>(

@@ -15,7 +15,9 @@ pub mod output;
 mod shade;
 
 pub use camera::{Camera, LOD_HYSTERESIS};
-pub use frame::{time_frames, trace_frame, trace_frame_shaped, trace_frame_with, Frame, Targets};
+pub use frame::{
+    time_frames, trace_frame, trace_frame_shaped, trace_frame_with, warm_up, Frame, Targets, WARM_UP_S,
+};
 pub use framing::{model_bounds, Bounds, DEFAULT_FOV};
 pub use output::{ImageFormat, OutputError};
 pub use shade::{pack, shade, unpack, Shading, View};
