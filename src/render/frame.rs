@@ -71,13 +71,21 @@ impl Frame {
     }
 }
 
-/// Pixel rows per rayon work item: a band of 4×2 blocks.
-const TILE_ROWS: u32 = 8;
+/// Pixel rows per rayon work item: a band of 4×2 blocks, and the rows of a
+/// beam block. 16 rows rather than 8 halve the beam walks for starts a
+/// little farther from the surface: on the framed dragon at 10 levels,
+/// 1024×768 (callgrind, x86-64-v3 build, one frame), the beam pass took
+/// 31.4 M instructions against 59.5 M and the traversal 518.9 M against
+/// 504.1 M, 1.8 % fewer in all; side by side (one thread each, 6 rounds)
+/// 0.964× and 0.973× the time framed, 0.943× in the close-up, 0.979× with
+/// plane leaves, 0.962× for the 12-level dragon with `--lod`. 4 rows took
+/// 1.091× the time, 32 rows 1.006× that of 16.
+const TILE_ROWS: u32 = 16;
 
 /// Pixel columns of a beam block (its rows are the band's). On the framed
-/// dragon (callgrind, 512×384) 16 took fewer instructions than 8 or 32:
-/// 388 M against 393 M for 8 (refinement 0.5), 381 M against 383 M for 32
-/// (refinement 0.125).
+/// dragon (callgrind, 512×384, 8-row bands) 16 took fewer instructions than
+/// 8 or 32: 388 M against 393 M for 8 (refinement 0.5), 381 M against 383 M
+/// for 32 (refinement 0.125); with 16-row bands, 32 took 1.015× the time.
 const BEAM_COLS: u32 = 16;
 
 /// Traces every pixel of `camera` with the traversal `algo` names, filling the
