@@ -12,7 +12,7 @@
 pub mod chart;
 
 use crate::octree::Octree;
-use crate::render::{time_frames, warm_up, Camera, Frame, Targets};
+use crate::render::{time_frames, trace_frame, warm_up, Camera, Frame, Targets};
 use crate::store::{file, Loader, SvoError};
 use crate::traverse::{Algo, Leaf};
 use crate::util::stats;
@@ -132,8 +132,9 @@ pub fn measure(
                 let (stop, targets) = (m.tree.levels, Targets { leaf, beam, ..Targets::default() });
                 // One warm-up frame at least, as before there was a warm-up time.
                 time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
-                let warmup_frames =
-                    1 + warm_up(algo, &*snapshot, &camera, stop, targets, &mut frame, timing.warmup_s);
+                let warmup_frames = 1 + warm_up(timing.warmup_s, || {
+                    trace_frame(algo, &*snapshot, &camera, stop, targets, &mut frame);
+                });
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, timing.frames);
                 let median = stats::median(&ms);
                 let rays = (w as f64) * (h as f64);

@@ -174,7 +174,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             for (k, (cam, truth)) in cams.0.iter().zip(&cams.1).enumerate() {
                 pool.install(|| {
                     let targets = Targets { depth: false, cost: false, leaf, ..Targets::default() };
-                    warm_up(algo, &tree, cam, stop_depth, targets, &mut frame, warm_s);
+                    warm_up(warm_s, || trace_frame(algo, &tree, cam, stop_depth, targets, &mut frame));
                     let t = time_frames(algo, &tree, cam, stop_depth, targets, &mut frame, a.frames);
                     ms += median(&t);
                     trace_frame(

@@ -13,7 +13,7 @@ use std::time::Instant;
 use svocast::accuracy::Reference;
 use svocast::octree::{NodeStore, Octree};
 use svocast::render::{
-    output, shade, time_frames, warm_up, Frame, ImageFormat, Shading, Targets, View, WARM_UP_S,
+    output, shade, time_frames, trace_frame, warm_up, Frame, ImageFormat, Shading, Targets, View, WARM_UP_S,
 };
 use svocast::scene::compare::{compare_light, LightComparison};
 use svocast::scene::effects::{
@@ -331,10 +331,11 @@ fn render<S: NodeStore>(
     });
     let mut buffers = EffectBuffers::default();
     let warm_s = a.warmup.map_or(if a.frames > 1 { WARM_UP_S } else { 0.0 }, f64::from);
-    let mut warm_frames = 0;
+    let warm_frames: usize;
     let (ms, mut passes, shade_ms) = match &lighting {
         None => {
-            warm_frames = pool.install(|| warm_up(algo, store, &camera, stop, targets, &mut frame, warm_s));
+            warm_frames = pool
+                .install(|| warm_up(warm_s, || trace_frame(algo, store, &camera, stop, targets, &mut frame)));
             let ms = pool.install(|| time_frames(algo, store, &camera, stop, targets, &mut frame, a.frames));
             let t_shade = Instant::now();
             pool.install(|| shade(store, &camera, &frame, &shading, &mut pixels));
@@ -351,11 +352,11 @@ fn render<S: NodeStore>(
             // Each frame runs every pass; a pass's figure is its median.
             let mut runs: Vec<Vec<Pass>> = Vec::new();
             let mut ms = Vec::new();
-            let t = Instant::now();
-            while t.elapsed().as_secs_f64() < warm_s {
-                pool.install(|| trace_scene(store, &spec, &mut frame, &mut buffers));
-                warm_frames += 1;
-            }
+            warm_frames = pool.install(|| {
+                warm_up(warm_s, || {
+                    trace_scene(store, &spec, &mut frame, &mut buffers);
+                })
+            });
             for _ in 0..a.frames {
                 let t = Instant::now();
                 runs.push(pool.install(|| trace_scene(store, &spec, &mut frame, &mut buffers)));

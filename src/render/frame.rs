@@ -109,27 +109,19 @@ pub fn trace_frame<S: NodeStore + ?Sized>(
 /// two threads take up to twice the steady time for about the first 0.3 s of
 /// work (the dragon at 8 levels, framed: 44–54 ms, then 26–27), whether or
 /// not the cores were busy in another process just before; on one thread
-/// they do not. 0.2 s of warm-up frames did not always remove it, 0.5 s did (4 runs of 4), and a
-/// 0.5 s pause after the warm-up brought a little of it back. A viewer's
+/// they do not. 0.2 s of warm-up frames did not always remove it, 0.5 s did
+/// (4 runs of 4), and a 0.5 s pause after the warm-up brought a little of it back. A viewer's
 /// frames, and the thesis's and Embree's figures, are steady-state ones.
 pub const WARM_UP_S: f64 = 0.5;
 
-/// Traces untimed frames until `seconds` have passed (none for 0), so that
-/// frames timed next are steady-state ones ([`WARM_UP_S`]); returns how many.
-#[allow(clippy::too_many_arguments)]
-pub fn warm_up<S: NodeStore + ?Sized>(
-    algo: Algo,
-    store: &S,
-    camera: &Camera,
-    stop_depth: u32,
-    targets: Targets,
-    frame: &mut Frame,
-    seconds: f64,
-) -> usize {
+/// Calls `frame` (an untimed frame) until `seconds` have passed (never for
+/// 0), so that frames timed next are steady-state ones ([`WARM_UP_S`]);
+/// returns how many it traced.
+pub fn warm_up(seconds: f64, mut frame: impl FnMut()) -> usize {
     let t = std::time::Instant::now();
     let mut n = 0;
     while t.elapsed().as_secs_f64() < seconds {
-        trace_frame(algo, store, camera, stop_depth, targets, frame);
+        frame();
         n += 1;
     }
     n
