@@ -130,11 +130,11 @@ pub fn measure(
                 progress(Step { done, total, model: &m.name, algo, width: w, height: h });
                 let camera = Camera::framing(&m.tree.root, w, h);
                 let (stop, targets) = (m.tree.levels, Targets { leaf, beam, ..Targets::default() });
-                // One warm-up frame at least, as before there was a warm-up time.
-                time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, 1);
-                let warmup_frames = 1 + warm_up(timing.warmup_s, || {
-                    trace_frame(algo, &*snapshot, &camera, stop, targets, &mut frame);
-                });
+                // One untimed frame always (the warm-up before there was a
+                // warm-up time), then the warm-up.
+                let mut untimed = || trace_frame(algo, &*snapshot, &camera, stop, targets, &mut frame);
+                untimed();
+                let warmup_frames = 1 + warm_up(timing.warmup_s, untimed);
                 let ms = time_frames(algo, &*snapshot, &camera, stop, targets, &mut frame, timing.frames);
                 let median = stats::median(&ms);
                 let rays = (w as f64) * (h as f64);

@@ -3,14 +3,16 @@
 //! (library module `accuracy`).
 
 use super::args::{check_input, check_output_not_input, show};
-use super::args::{leaf_parser, parse_levels, parse_positive, parse_seconds, parse_side, parse_threads};
+use super::args::{
+    leaf_parser, parse_levels, parse_positive, parse_seconds, parse_side, parse_threads, warm_up_seconds,
+};
 use super::{stderr_bar, thread_pool, voxelize_mesh, MethodArg};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use svocast::accuracy::{cameras, error_image, voxel_size, Errors, Reference, Summary};
 use svocast::mesh::Mesh;
 use svocast::render::output::write_rgb_image;
-use svocast::render::{model_bounds, time_frames, trace_frame, warm_up, Frame, Targets, WARM_UP_S};
+use svocast::render::{model_bounds, time_frames, trace_frame, warm_up, Frame, Targets};
 use svocast::store::file;
 use svocast::traverse::{Algo, Leaf};
 use svocast::util::{plural, stats::median, temp::TempPath};
@@ -109,7 +111,7 @@ pub(crate) fn run(mut a: AccuracyArgs) -> Result<()> {
             .with_context(|| format!("{}: cannot create --error-image", dir.display()))?;
     }
     let (threads, pool) = thread_pool(a.threads)?;
-    let warm_s = a.warmup.map_or(if a.frames > 1 { WARM_UP_S } else { 0.0 }, f64::from);
+    let warm_s = warm_up_seconds(a.warmup, a.frames);
     let mesh = Mesh::load(&a.mesh)?;
     let t = std::time::Instant::now();
     let reference = pool.install(|| Reference::new(&mesh));

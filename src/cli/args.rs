@@ -7,7 +7,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use glam::Vec3;
 use std::path::Path;
 use svocast::octree::NodeStore;
-use svocast::render::{model_bounds, Camera, DEFAULT_FOV};
+use svocast::render::{model_bounds, Camera, DEFAULT_FOV, WARM_UP_S};
 use svocast::traverse::{Algo, Leaf};
 use svocast::voxelize::MAX_LEVELS;
 
@@ -197,6 +197,13 @@ pub(crate) fn parse_megabytes(s: &str) -> Result<f64, String> {
 /// Seconds, 0 or more (`--fixed-step`, `--until-loaded-timeout`).
 pub(crate) fn parse_seconds(s: &str) -> Result<f32, String> {
     real(s, "seconds", |v| v >= 0.0, "must be 0 or more seconds")
+}
+
+/// The warm-up `render` and `accuracy` trace before timing `frames` frames:
+/// `--warmup` if given, else [`WARM_UP_S`] when more than one frame is timed
+/// and none for a single frame.
+pub(crate) fn warm_up_seconds(warmup: Option<f32>, frames: usize) -> f64 {
+    warmup.map_or(if frames > 1 { WARM_UP_S } else { 0.0 }, f64::from)
 }
 
 /// `--algo`: the traversal names, each with what it is, for the help.

@@ -2,7 +2,8 @@
 
 use super::args::{
     algo_parser, check_input, check_output_not_input, leaf_parser, parse_count, parse_levels, parse_lod,
-    parse_megabytes, parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show, CameraArgs,
+    parse_megabytes, parse_positive, parse_seconds, parse_side, parse_threads, parse_vec3, show,
+    warm_up_seconds, CameraArgs,
 };
 use super::{is_svo, load_input, mesh_settings, stop_depth, thread_pool, MethodArg, INPUT};
 use anyhow::{bail, Result};
@@ -13,7 +14,7 @@ use std::time::Instant;
 use svocast::accuracy::Reference;
 use svocast::octree::{NodeStore, Octree};
 use svocast::render::{
-    output, shade, time_frames, trace_frame, warm_up, Frame, ImageFormat, Shading, Targets, View, WARM_UP_S,
+    output, shade, time_frames, trace_frame, warm_up, Frame, ImageFormat, Shading, Targets, View,
 };
 use svocast::scene::compare::{compare_light, LightComparison};
 use svocast::scene::effects::{
@@ -330,7 +331,7 @@ fn render<S: NodeStore>(
         l
     });
     let mut buffers = EffectBuffers::default();
-    let warm_s = a.warmup.map_or(if a.frames > 1 { WARM_UP_S } else { 0.0 }, f64::from);
+    let warm_s = warm_up_seconds(a.warmup, a.frames);
     let warm_frames: usize;
     let (ms, mut passes, shade_ms) = match &lighting {
         None => {

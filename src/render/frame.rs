@@ -110,8 +110,9 @@ pub fn trace_frame<S: NodeStore + ?Sized>(
 /// work (the dragon at 8 levels, framed: 44–54 ms, then 26–27), whether or
 /// not the cores were busy in another process just before; on one thread
 /// they do not. 0.2 s of warm-up frames did not always remove it, 0.5 s did
-/// (4 runs of 4), and a 0.5 s pause after the warm-up brought a little of it back. A viewer's
-/// frames, and the thesis's and Embree's figures, are steady-state ones.
+/// (4 runs of 4), and a 0.5 s pause after the warm-up brought a little of it
+/// back. A viewer's frames, and the thesis's and Embree's figures, are
+/// steady-state ones.
 pub const WARM_UP_S: f64 = 0.5;
 
 /// Calls `frame` (an untimed frame) until `seconds` have passed (never for
