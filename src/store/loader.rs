@@ -649,9 +649,16 @@ pub(crate) mod tests {
                 })
             })
             .collect();
-        for (i, req) in octant_requests(&s.root(), 4).iter().cycle().take(18).enumerate() {
+        // At least 18 steps, and on until the loader has swapped pages through
+        // its slots: a reader's snapshot keeps the slots it names from being
+        // reclaimed, so how many pages 18 steps read depends on how the threads
+        // interleave (3, once, in CI on two cores, where the test asked for more).
+        for (i, req) in octant_requests(&s.root(), 4).iter().cycle().enumerate() {
             s.step(req, 1 + i % 2);
             std::thread::yield_now();
+            if (i + 1 >= 18 && s.stats.pages_read > 3) || i + 1 >= 10_000 {
+                break;
+            }
         }
         done.store(true, std::sync::atomic::Ordering::Relaxed);
         for r in readers {
