@@ -7,6 +7,7 @@
 
 use crate::geom::RootCube;
 use glam::Vec3;
+use wide::f32x8;
 
 /// Slack, in levels, before [`Camera::lod_depth`] leaves the depth in use.
 pub const LOD_HYSTERESIS: f32 = 0.1;
@@ -77,16 +78,24 @@ impl Camera {
 
     /// [`Camera::ray_dir`] for the 4×2 pixels from (`x0`, `y0`), lane k at
     /// (x0 + k mod 4, y0 + k div 4) as the traversals' packets take them,
-    /// bit for bit: the same operations in the same order (glam's normalize is
-    /// v · (1 / √(x² + y² + z²))), eight lanes per instruction. Per ray the
-    /// scalar form paid two divisions, a square root and a third division
-    /// one at a time.
+    /// bit for bit ([`Camera::ray_dirs_at`]).
     #[inline(always)]
     pub fn ray_dirs_4x2(&self, x0: u32, y0: u32) -> [Vec3; 8] {
-        use wide::f32x8;
         let pixel = |k: u32| ((x0 + (k & 3)) as f32, (y0 + (k >> 2)) as f32);
         let lanes = [0, 1, 2, 3, 4, 5, 6, 7].map(pixel);
-        let (x, y) = (f32x8::new(lanes.map(|p| p.0)), f32x8::new(lanes.map(|p| p.1)));
+        let [dx, dy, dz] = self
+            .ray_dirs_at(f32x8::new(lanes.map(|p| p.0)), f32x8::new(lanes.map(|p| p.1)))
+            .map(f32x8::to_array);
+        [0, 1, 2, 3, 4, 5, 6, 7].map(|k| Vec3::new(dx[k], dy[k], dz[k]))
+    }
+
+    /// [`Camera::ray_dir`] for eight pixels (lane k at (`x[k]`, `y[k]`),
+    /// whole numbers) as the x, y and z lanes, bit for bit: the same
+    /// operations in the same order (glam's normalize is v · (1 / √(x² + y² +
+    /// z²))), eight lanes per instruction. Per ray the scalar form pays two
+    /// divisions, a square root and a third division one at a time.
+    #[inline(always)]
+    pub fn ray_dirs_at(&self, x: f32x8, y: f32x8) -> [f32x8; 3] {
         let (w, h) = (f32x8::splat(self.width as f32), f32x8::splat(self.height as f32));
         let (one, two, half) = (f32x8::ONE, f32x8::splat(2.0), f32x8::splat(0.5));
         let t = f32x8::splat(self.tan_half);
@@ -96,8 +105,7 @@ impl Camera {
         let axis = |f: f32, r: f32, u: f32| f32x8::splat(f) + sx * f32x8::splat(r) + sy * f32x8::splat(u);
         let (dx, dy, dz) = (axis(f.x, r.x, u.x), axis(f.y, r.y, u.y), axis(f.z, r.z, u.z));
         let rcp = one / (dx * dx + dy * dy + dz * dz).sqrt();
-        let (dx, dy, dz) = ((dx * rcp).to_array(), (dy * rcp).to_array(), (dz * rcp).to_array());
-        [0, 1, 2, 3, 4, 5, 6, 7].map(|k| Vec3::new(dx[k], dy[k], dz[k]))
+        [dx * rcp, dy * rcp, dz * rcp]
     }
 
     /// The view frustum as five inward-facing planes (n, d), n·x + d ≥ 0 inside:

@@ -8,6 +8,7 @@ use crate::octree::NodeStore;
 use crate::traverse::Hit;
 use glam::Vec3;
 use rayon::prelude::*;
+use wide::f32x8;
 
 /// What the shading pass shows (the viewer's number keys).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -75,6 +76,9 @@ pub fn shade<S: NodeStore + ?Sized>(
         if shading.view == View::Cost { frame.cost.iter().copied().max().unwrap_or(1).max(1) } else { 1 };
     let reads_nodes = matches!(shading.view, View::Shaded | View::Normals);
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        if shading.view == View::Shaded {
+            return shade_lit_row(store, camera, frame, shading, y, row);
+        }
         for (x, px) in row.iter_mut().enumerate() {
             let p = y * w + x;
             let node = frame.index[p];
@@ -97,14 +101,7 @@ pub fn shade<S: NodeStore + ?Sized>(
                 continue;
             }
             *px = match shading.view {
-                View::Shaded => {
-                    let n = store.node(node).normal_vec();
-                    let color = store.attributes(node).color;
-                    let l = -camera.ray_dir(x as u32, y as u32);
-                    // Two-sided: averaged voxel normals of thin parts may face away.
-                    let k = shading.ambient + (1.0 - shading.ambient) * n.dot(l).abs();
-                    pack(color.map(|c| (c as f32 * k).round().min(255.0) as u8))
-                }
+                View::Shaded => unreachable!("shaded by shade_lit_row"),
                 View::Normals => {
                     let n = store.node(node).normal_vec();
                     pack(
@@ -124,6 +121,71 @@ pub fn shade<S: NodeStore + ?Sized>(
             };
         }
     });
+}
+
+/// The `Shaded` view of row `y` (the default view, the one the viewer shows
+/// every frame), eight pixels at a time: each hit pixel's node is read and
+/// its normal decoded one pixel at a time, then the eight ray directions,
+/// the Lambert term and the rounding of the three channels run as vectors,
+/// on the operations of the formula pixel by pixel (Lambert-lit by a head
+/// light, two-sided: averaged voxel normals of thin parts may face away),
+/// so the pixels are its bit for bit (the test
+/// `vector_rows_shade_as_the_pixel_formula`). Pixel by pixel the pass took
+/// about 150 instructions a pixel, a good part of them for the ray's
+/// direction (two divisions, a square root and a third division) and the
+/// rounding.
+fn shade_lit_row<S: NodeStore + ?Sized>(
+    store: &S,
+    camera: &Camera,
+    frame: &Frame,
+    shading: &Shading,
+    y: usize,
+    row: &mut [u32],
+) {
+    let w = row.len();
+    let bg = pack(shading.background);
+    let (ambient, diffuse) = (f32x8::splat(shading.ambient), f32x8::splat(1.0 - shading.ambient));
+    let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    for (i, px) in row.chunks_mut(8).enumerate() {
+        let (x0, p0) = (8 * i, y * w + 8 * i);
+        let (mut n, mut c) = ([[0f32; 8]; 3], [[0f32; 8]; 3]);
+        let mut hit = 0u8;
+        for (k, out) in px.iter_mut().enumerate() {
+            let p = p0 + k;
+            // As in `shade`: the node PREFETCH_AHEAD pixels on is asked for now.
+            if let Some(&ahead) = frame.index.get(p + PREFETCH_AHEAD) {
+                if ahead != Hit::MISS_NODE {
+                    store.prefetch(ahead);
+                }
+            }
+            let node = frame.index[p];
+            if node == Hit::MISS_NODE {
+                *out = bg;
+                continue;
+            }
+            hit |= 1 << k;
+            let v = store.node(node).normal_vec();
+            let color = store.attributes(node).color;
+            for a in 0..3 {
+                n[a][k] = v[a];
+                c[a][k] = color[a] as f32;
+            }
+        }
+        if hit == 0 {
+            continue;
+        }
+        let [dx, dy, dz] = camera.ray_dirs_at(f32x8::splat(x0 as f32) + lane, f32x8::splat(y as f32));
+        // |n · (−d)| is |n · d| bit for bit: negation is exact and commutes
+        // with the products and sums.
+        let [nx, ny, nz] = n.map(f32x8::new);
+        let k = ambient + diffuse * (nx * dx + ny * dy + nz * dz).abs();
+        let [r, g, b] = c.map(|c| (f32x8::new(c) * k).round().fast_min(f32x8::splat(255.0)).to_array());
+        for (k, out) in px.iter_mut().enumerate() {
+            if hit & (1 << k) != 0 {
+                *out = pack([r[k] as u8, g[k] as u8, b[k] as u8]);
+            }
+        }
+    }
 }
 
 fn depth_range(frame: &Frame, view: View) -> (f32, f32) {
@@ -169,4 +231,63 @@ fn heat(v: f32) -> u32 {
     let f = x - i as f32;
     let c: [f32; 3] = std::array::from_fn(|k| stops[i][k] * (1.0 - f) + stops[i + 1][k] * f);
     pack(c.map(|c| (c * 255.0).round() as u8))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Mesh;
+    use crate::octree::Octree;
+    use crate::render::{trace_frame, Targets};
+    use crate::traverse::testing::Rng;
+    use crate::traverse::Algo;
+    use crate::voxelize::{Method, Options};
+
+    /// The `Shaded` view of one pixel, as the pass computed it pixel by pixel.
+    fn lit(n: Vec3, color: [u8; 3], dir: Vec3, ambient: f32) -> u32 {
+        let l = -dir;
+        let k = ambient + (1.0 - ambient) * n.dot(l).abs();
+        pack(color.map(|c| (c as f32 * k).round().min(255.0) as u8))
+    }
+
+    #[test]
+    fn vector_rows_shade_as_the_pixel_formula() {
+        let opts = Options { levels: 6, method: Method::Conservative, progress: None };
+        let mut t = Octree::from_mesh(&Mesh::bundled(), &opts).unwrap();
+        // Every colour and normal code, not only the bunny's.
+        let mut rng = Rng(41);
+        for (n, a) in t.nodes.iter_mut().zip(t.attrs.iter_mut()) {
+            a.color = [0; 3].map(|_| rng.below(256) as u8);
+            n.normal = rng.below(1 << 16) as u16;
+        }
+        let c = t.root.center();
+        let mut hits = 0;
+        // Widths that are and are not multiples of the eight-pixel vectors.
+        for (w, h) in [(64, 48), (37, 23), (1, 1), (9, 5), (200, 3)] {
+            for _ in 0..4 {
+                let eye = c + rng.dir() * t.root.size * (0.3 + 2.0 * rng.f32());
+                let camera = Camera::new(eye, c, Vec3::Y, 20.0 + 100.0 * rng.f32(), w, h);
+                let mut frame = Frame::default();
+                trace_frame(Algo::fastest(), &t, &camera, t.levels, Targets::default(), &mut frame);
+                for ambient in [0.15, 0.0, 1.0, 0.37, -0.2, 1.3] {
+                    let shading = Shading { view: View::Shaded, ambient, background: [1, 2, 3] };
+                    let mut out = Vec::new();
+                    shade(&t, &camera, &frame, &shading, &mut out);
+                    for (p, &got) in out.iter().enumerate() {
+                        let (x, y) = ((p % w as usize) as u32, (p / w as usize) as u32);
+                        let node = frame.index[p];
+                        let want = if node == Hit::MISS_NODE {
+                            pack(shading.background)
+                        } else {
+                            hits += 1;
+                            let n = t.node(node).normal_vec();
+                            lit(n, t.attributes(node).color, camera.ray_dir(x, y), ambient)
+                        };
+                        assert_eq!(got, want, "pixel ({x}, {y}) of {w}x{h}, ambient {ambient}, {camera:?}");
+                    }
+                }
+            }
+        }
+        assert!(hits > 10_000, "only {hits} hit pixels compared");
+    }
 }
