@@ -255,6 +255,12 @@ fn bad_inputs_are_clear_errors() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--levels") && err.contains("between 1 and 21"), "{err}");
+    // An output no disk holds is refused before a voxel is made, not written
+    // for hours until the disk fills: the bunny at 21 levels is about 1.4e13
+    // leaves, some 200 TiB.
+    let err = fails(&svocast(&["voxelize", &bunny(), "-o", s(&out), "--levels", "21"]));
+    assert!(err.contains("o.svo") && err.contains("TiB") && err.contains("fewer --levels"), "{err}");
+    assert!(!out.exists());
 }
 
 /// The bounding box of the hit pixels of a raw index target (0xFFFFFFFF is a

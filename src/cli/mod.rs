@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use svocast::mesh::Mesh;
-use svocast::octree::Octree;
+use svocast::octree::{Octree, NODE_BYTES};
 use svocast::render::framing::BOUNDS_DEPTH;
 use svocast::store::{file, Loader, Request};
 use svocast::traverse::leaf::{slab_of, SLAB_BYTES};
@@ -216,6 +216,41 @@ pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
 
 /// Says so on stderr when f32 holds the mesh's vertices more coarsely than
 /// the leaves at `levels` (see [`Mesh::precision_warning`]).
+/// Before any voxel is made, what the output will take on disk, from the
+/// mesh's surface ([`voxelize::estimate_leaves`]; about 4/3 as many nodes as
+/// leaves, of [`NODE_BYTES`] each before compression), against the room on the
+/// output's disk: more than 8 times that room is refused (a leaf count read
+/// off the surface is within a few per cent for the conservative method and
+/// at most about 1.6 times too many for subdivision, so that is no file that
+/// could fit, and the run would otherwise write for hours before the disk
+/// filled), more than the room warned of.
+fn check_room(mesh: &Mesh, levels: u32, output: &Path) -> Result<()> {
+    let dir = output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let Some(free) = svocast::util::files::free_bytes(dir) else {
+        return Ok(());
+    };
+    let leaves = voxelize::estimate_leaves(mesh, levels);
+    let bytes = leaves * 4.0 / 3.0 * NODE_BYTES as f64;
+    let size = |b: f64| svocast::util::files::human_bytes(b.min(u64::MAX as f64) as u64);
+    let what = format!(
+        "at {} the octree would take about {} on disk (about {leaves:.2e} leaves, estimated from the mesh's surface), and {} has {} free",
+        plural(levels as usize, "level"),
+        size(bytes),
+        dir.display(),
+        size(free as f64)
+    );
+    if bytes > 8.0 * free as f64 {
+        bail!(
+            "{}: {what}; choose fewer --levels (each level takes about 4 times the one before)",
+            output.display()
+        );
+    }
+    if bytes > free as f64 {
+        eprintln!("warning: {}: {what}", output.display());
+    }
+    Ok(())
+}
+
 fn warn_precision(mesh: &Mesh, levels: u32) {
     if let Some(w) = mesh.precision_warning(levels) {
         eprintln!("warning: {w}");
@@ -410,6 +445,7 @@ fn voxelize_cmd(a: VoxelizeArgs) -> Result<()> {
     let load_s = t_load.elapsed().as_secs_f64();
     eprintln!("loaded {} ({}) in {load_s:.2} s", a.mesh.display(), plural(mesh.triangles.len(), "triangle"));
     warn_precision(&mesh, a.levels);
+    check_room(&mesh, a.levels, &a.output)?;
     // Straight to the file, a spatial chunk at a time: the hierarchy is never
     // held in memory whole.
     let t_build = Instant::now();

@@ -73,7 +73,7 @@ fn too_large(limit: u64) -> io::Error {
 
 /// `n` bytes in the largest binary unit that keeps it whole or readable.
 pub fn human_bytes(n: u64) -> String {
-    const UNITS: [&str; 4] = ["bytes", "KiB", "MiB", "GiB"];
+    const UNITS: [&str; 6] = ["bytes", "KiB", "MiB", "GiB", "TiB", "PiB"];
     let mut v = n as f64;
     let mut u = 0;
     while v >= 1024.0 && u + 1 < UNITS.len() {
@@ -84,6 +84,32 @@ pub fn human_bytes(n: u64) -> String {
         format!("{n} bytes")
     } else {
         format!("{v:.0} {}", UNITS[u])
+    }
+}
+
+/// Bytes free to an unprivileged writer on the file system that holds `dir`
+/// (statvfs's f_bavail blocks of f_frsize bytes), or `None` where that cannot
+/// be asked.
+pub fn free_bytes(dir: &Path) -> Option<u64> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+        // SAFETY: `path` is a NUL-terminated string and `st` room for the
+        // struct statvfs fills; it is read only when the call succeeded.
+        let st = unsafe {
+            if libc::statvfs(path.as_ptr(), st.as_mut_ptr()) != 0 {
+                return None;
+            }
+            st.assume_init()
+        };
+        Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        None
     }
 }
 
@@ -118,6 +144,14 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn free_bytes_answers_for_a_directory_and_not_for_a_missing_one() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(free_bytes(dir.path()).is_some_and(|b| b > 0));
+        assert_eq!(free_bytes(&dir.path().join("missing")), None);
+        assert_eq!(human_bytes(3 << 40), "3 TiB");
+    }
 
     #[test]
     fn only_regular_files_are_read_and_caps_hold() {
