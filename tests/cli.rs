@@ -261,6 +261,14 @@ fn bad_inputs_are_clear_errors() {
     let err = fails(&svocast(&["voxelize", &bunny(), "-o", s(&out), "--levels", "21"]));
     assert!(err.contains("o.svo") && err.contains("TiB") && err.contains("fewer --levels"), "{err}");
     assert!(!out.exists());
+    // Nor is a mesh voxelized in memory past what the system has.
+    let png = d.path().join("x.png");
+    let err = fails(&svocast(&["render", &bunny(), "--levels", "21", "-o", s(&png)]));
+    assert!(
+        err.contains("bunny.obj") && err.contains("in memory") && err.contains("fewer --levels"),
+        "{err}"
+    );
+    assert!(!png.exists());
 }
 
 /// The bounding box of the hit pixels of a raw index target (0xFFFFFFFF is a

@@ -229,26 +229,54 @@ fn check_room(mesh: &Mesh, levels: u32, output: &Path) -> Result<()> {
     let Some(free) = svocast::util::files::free_bytes(dir) else {
         return Ok(());
     };
+    let room = format!("{} has {} free", dir.display(), human_bytes(free as f64));
+    check_size(mesh, levels, "on disk", &room, free, 8.0, &output.display().to_string())
+}
+
+/// The same for an octree voxelized in memory (`render`, `view`, `bench` and
+/// `accuracy` of a mesh), against the memory the system has available: an
+/// estimate over twice that is refused (it would end in the out-of-memory
+/// killer after minutes of work), over it warned of. Twice, not 8 times:
+/// an estimate is at most about 1.6 times the tree, so that tree does not fit
+/// either.
+fn check_memory(mesh: &Mesh, levels: u32) -> Result<()> {
+    let Some(avail) = svocast::util::mem::available_bytes() else {
+        return Ok(());
+    };
+    let room = format!("the system has {} of memory available", human_bytes(avail as f64));
+    check_size(mesh, levels, "in memory", &room, avail, 2.0, &mesh.source)
+}
+
+/// Refuses an octree whose estimated size `place` is over `margin` times
+/// `room_bytes`, naming `what` (the output, or the mesh), and warns of one
+/// over `room_bytes`.
+fn check_size(
+    mesh: &Mesh,
+    levels: u32,
+    place: &str,
+    room: &str,
+    room_bytes: u64,
+    margin: f64,
+    what: &str,
+) -> Result<()> {
     let leaves = voxelize::estimate_leaves(mesh, levels);
     let bytes = leaves * 4.0 / 3.0 * NODE_BYTES as f64;
-    let size = |b: f64| svocast::util::files::human_bytes(b.min(u64::MAX as f64) as u64);
-    let what = format!(
-        "at {} the octree would take about {} on disk (about {leaves:.2e} leaves, estimated from the mesh's surface), and {} has {} free",
+    let why = format!(
+        "at {} the octree would take about {} {place} (about {leaves:.2e} leaves, estimated from the mesh's surface), and {room}",
         plural(levels as usize, "level"),
-        size(bytes),
-        dir.display(),
-        size(free as f64)
+        human_bytes(bytes),
     );
-    if bytes > 8.0 * free as f64 {
-        bail!(
-            "{}: {what}; choose fewer --levels (each level takes about 4 times the one before)",
-            output.display()
-        );
+    if bytes > margin * room_bytes as f64 {
+        bail!("{what}: {why}; choose fewer --levels (each level takes about 4 times the one before)");
     }
-    if bytes > free as f64 {
-        eprintln!("warning: {}: {what}", output.display());
+    if bytes > room_bytes as f64 {
+        eprintln!("warning: {what}: {why}");
     }
     Ok(())
+}
+
+fn human_bytes(b: f64) -> String {
+    svocast::util::files::human_bytes(b.min(u64::MAX as f64) as u64)
 }
 
 fn warn_precision(mesh: &Mesh, levels: u32) {
@@ -284,6 +312,7 @@ fn progress_bar(quiet: bool) -> (ProgressBar, Option<Progress>) {
 /// Voxelizes a mesh in memory, reporting time and node counts on stderr.
 pub(crate) fn voxelize_mesh(mesh: &Mesh, levels: u32, method: Method, quiet: bool) -> Result<(Octree, f64)> {
     warn_precision(mesh, levels);
+    check_memory(mesh, levels)?;
     let t = Instant::now();
     let (bar, progress) = progress_bar(quiet);
     let tree = Octree::from_mesh(mesh, &voxelize::Options { levels, method, progress });
