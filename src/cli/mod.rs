@@ -214,8 +214,6 @@ pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
     }
 }
 
-/// Says so on stderr when f32 holds the mesh's vertices more coarsely than
-/// the leaves at `levels` (see [`Mesh::precision_warning`]).
 /// Before any voxel is made, what the output will take on disk, from the
 /// mesh's surface ([`voxelize::estimate_leaves`]; about 4/3 as many nodes as
 /// leaves, of [`NODE_BYTES`] each before compression), against the room on the
@@ -279,6 +277,8 @@ fn human_bytes(b: f64) -> String {
     svocast::util::files::human_bytes(b.min(u64::MAX as f64) as u64)
 }
 
+/// Says so on stderr when f32 holds the mesh's vertices more coarsely than
+/// the leaves at `levels` (see [`Mesh::precision_warning`]).
 fn warn_precision(mesh: &Mesh, levels: u32) {
     if let Some(w) = mesh.precision_warning(levels) {
         eprintln!("warning: {w}");

@@ -74,7 +74,8 @@ pub fn shade<S: NodeStore + ?Sized>(
     };
     let max_cost =
         if shading.view == View::Cost { frame.cost.iter().copied().max().unwrap_or(1).max(1) } else { 1 };
-    let reads_nodes = matches!(shading.view, View::Shaded | View::Normals);
+    // The shaded view reads its nodes in `shade_lit_row`.
+    let reads_nodes = shading.view == View::Normals;
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         if shading.view == View::Shaded {
             return shade_lit_row(store, camera, frame, shading, y, row);
@@ -82,15 +83,8 @@ pub fn shade<S: NodeStore + ?Sized>(
         for (x, px) in row.iter_mut().enumerate() {
             let p = y * w + x;
             let node = frame.index[p];
-            // A pixel's node is seldom in cache (a traversal never reads the
-            // nodes at its stop depth): asking for the one PREFETCH_AHEAD
-            // pixels on now overlaps the misses.
             if reads_nodes {
-                if let Some(&ahead) = frame.index.get(p + PREFETCH_AHEAD) {
-                    if ahead != Hit::MISS_NODE {
-                        store.prefetch(ahead);
-                    }
-                }
+                prefetch_ahead(store, frame, p);
             }
             if shading.view == View::Cost {
                 *px = heat(frame.cost[p] as f32 / max_cost as f32);
@@ -152,12 +146,7 @@ fn shade_lit_row<S: NodeStore + ?Sized>(
         let mut hit = 0u8;
         for (k, out) in px.iter_mut().enumerate() {
             let p = p0 + k;
-            // As in `shade`: the node PREFETCH_AHEAD pixels on is asked for now.
-            if let Some(&ahead) = frame.index.get(p + PREFETCH_AHEAD) {
-                if ahead != Hit::MISS_NODE {
-                    store.prefetch(ahead);
-                }
-            }
+            prefetch_ahead(store, frame, p);
             let node = frame.index[p];
             if node == Hit::MISS_NODE {
                 *out = bg;
@@ -184,6 +173,18 @@ fn shade_lit_row<S: NodeStore + ?Sized>(
             if hit & (1 << k) != 0 {
                 *out = pack([r[k] as u8, g[k] as u8, b[k] as u8]);
             }
+        }
+    }
+}
+
+/// A pixel's node is seldom in cache (a traversal never reads the nodes at
+/// its stop depth): asking for the one PREFETCH_AHEAD pixels after pixel `p`
+/// now overlaps the misses.
+#[inline(always)]
+fn prefetch_ahead<S: NodeStore + ?Sized>(store: &S, frame: &Frame, p: usize) {
+    if let Some(&ahead) = frame.index.get(p + PREFETCH_AHEAD) {
+        if ahead != Hit::MISS_NODE {
+            store.prefetch(ahead);
         }
     }
 }
