@@ -5,7 +5,7 @@
 //! without effects runs no secondary pass and allocates nothing for one; the
 //! packet traversals' shadow and AO buffers equal the scalar traversal's byte
 //! for byte on three models.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use svocast::mesh::Mesh;

@@ -4,7 +4,7 @@
 //! the model's root cube, with every leaf shape, with and without level of
 //! detail (`--lod`); `esvo` must hit the same node on all but a few pixels.
 //! The full dragon at 10 levels runs when `$SVOCAST_DRAGON` names it.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::path::Path;

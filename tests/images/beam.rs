@@ -3,7 +3,7 @@
 //! off, equal bit for bit in node index and depth for every traversal and
 //! leaf shape, at the tree's depth and three levels above it, from framed,
 //! close-up, grazing views and eyes inside the root cube and inside the model.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use svocast::generate::{hairball, HairballOptions};
