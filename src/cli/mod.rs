@@ -223,7 +223,8 @@ pub(crate) fn stop_depth(asked: Option<u32>, levels: u32, name: &str) -> u32 {
 /// could fit, and the run would otherwise write for hours before the disk
 /// filled), more than the room warned of.
 fn check_room(mesh: &Mesh, levels: u32, output: &Path) -> Result<()> {
-    let dir = output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    // The output's temporary file is made beside it, so that is the disk.
+    let dir = svocast::util::temp::dir_of(output);
     let Some(free) = svocast::util::files::free_bytes(dir) else {
         return Ok(());
     };

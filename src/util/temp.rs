@@ -213,8 +213,9 @@ fn remove_temps_of(target: &Path, which: impl Fn(u32) -> bool) -> usize {
     n
 }
 
-/// The directory `target` is in (`.` for a bare file name).
-fn dir_of(target: &Path) -> &Path {
+/// The directory `target` is in (`.` for a bare file name): where its
+/// temporary file is made, and so where `voxelize` asks for free room.
+pub fn dir_of(target: &Path) -> &Path {
     match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
