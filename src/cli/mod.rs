@@ -23,6 +23,7 @@ use svocast::octree::{Octree, NODE_BYTES};
 use svocast::render::framing::BOUNDS_DEPTH;
 use svocast::store::{file, Loader, Request};
 use svocast::traverse::leaf::{slab_of, SLAB_BYTES};
+use svocast::util::files::human_bytes;
 use svocast::util::plural;
 use svocast::voxelize::{self, Method, Progress};
 
@@ -228,7 +229,7 @@ fn check_room(mesh: &Mesh, levels: u32, output: &Path) -> Result<()> {
     let Some(free) = svocast::util::files::free_bytes(dir) else {
         return Ok(());
     };
-    let room = format!("{} has {} free", dir.display(), human_bytes(free as f64));
+    let room = format!("{} has {} free", dir.display(), human_bytes(free));
     check_size(mesh, levels, "on disk", &room, free, 8.0, &output.display().to_string())
 }
 
@@ -242,7 +243,7 @@ fn check_memory(mesh: &Mesh, levels: u32) -> Result<()> {
     let Some(avail) = svocast::util::mem::available_bytes() else {
         return Ok(());
     };
-    let room = format!("the system has {} of memory available", human_bytes(avail as f64));
+    let room = format!("the system has {} of memory available", human_bytes(avail));
     check_size(mesh, levels, "in memory", &room, avail, 2.0, &mesh.source)
 }
 
@@ -263,7 +264,8 @@ fn check_size(
     let why = format!(
         "at {} the octree would take about {} {place} (about {leaves:.2e} leaves, estimated from the mesh's surface), and {room}",
         plural(levels as usize, "level"),
-        human_bytes(bytes),
+        // `as` saturates: an estimate past u64 reads as the largest size.
+        human_bytes(bytes as u64),
     );
     if bytes > margin * room_bytes as f64 {
         bail!("{what}: {why}; choose fewer --levels (each level takes about 4 times the one before)");
@@ -272,10 +274,6 @@ fn check_size(
         eprintln!("warning: {what}: {why}");
     }
     Ok(())
-}
-
-fn human_bytes(b: f64) -> String {
-    svocast::util::files::human_bytes(b.min(u64::MAX as f64) as u64)
 }
 
 /// Says so on stderr when f32 holds the mesh's vertices more coarsely than
