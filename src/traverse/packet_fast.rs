@@ -154,8 +154,6 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;
-    // The nearest child of the last visit goes straight to the next iteration
-    // rather than through the stack.
     stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
@@ -198,27 +196,37 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         // write mask (it may even be NaN, for a zero direction component).
         let cross = |plane: f32x8, a: f32x8, inv: f32x8| vmin(vmax((plane - a) * inv, tin), tout);
         let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
-        // Which side of each plane a ray's segment touches (index 1: below, the
-        // child-index bit set), as lane bitfields.
-        let sides = |bin: u8, bout: u8| [!(bin & bout), bin | bout];
-        let (sx, sy, sz) = (sides(bin_x, bout_x), sides(bin_y, bout_y), sides(bin_z, bout_z));
-        // A ray's interval on each side it touches. All rays move one way, so
-        // each plane has an entry side (below when moving up): a ray there stays
-        // from t_in until it crosses at t (or to t_out), and the exit side runs
-        // from t (or t_in, for a ray that starts there and so cannot cross) to
-        // t_out. Lanes a side bitfield excludes hold junk.
-        let halves = |lin: f32x8, lout: f32x8, t: f32x8, down: bool| {
-            let crossed = lin ^ lout;
-            let (entry, exit) = ((tin, crossed.select(t, tout)), (crossed.select(t, tin), tout));
+        // Which side of each plane a ray's segment touches, as lane bitfields,
+        // indexed by the bit of the flipped child index i = c ⊕ flip: 1 is the
+        // side the rays enter from (below when moving up), 0 the one they
+        // leave by. Flipped indices are the order children are taken in, so
+        // a child's halves are read with i's bits and no branch on the
+        // direction: as arrays chosen per axis by `flip` they were built in
+        // one branch per axis and copied into place (callgrind counted 12
+        // spill stores and 12 copies a visit).
+        let sides = |bin: u8, bout: u8, down: bool| {
+            let (above, below) = (!(bin & bout), bin | bout);
             if down {
-                ([entry.0, exit.0], [entry.1, exit.1])
+                [below, above]
             } else {
-                ([exit.0, entry.0], [exit.1, entry.1])
+                [above, below]
             }
         };
-        let (lo_x, hi_x) = halves(lin_x, lout_x, tx, flip & 4 != 0);
-        let (lo_y, hi_y) = halves(lin_y, lout_y, ty, flip & 2 != 0);
-        let (lo_z, hi_z) = halves(lin_z, lout_z, tz, flip & 1 != 0);
+        let sx = sides(bin_x, bout_x, flip & 4 != 0);
+        let sy = sides(bin_y, bout_y, flip & 2 != 0);
+        let sz = sides(bin_z, bout_z, flip & 1 != 0);
+        // A ray's interval on each side it touches. All rays move one way, so
+        // each plane has an entry side: a ray there stays from t_in until it
+        // crosses at t (or to t_out), and the exit side runs from t (or t_in,
+        // for a ray that starts there and so cannot cross) to t_out. Lanes a
+        // side bitfield excludes hold junk.
+        let halves = |lin: f32x8, lout: f32x8, t: f32x8| {
+            let crossed = lin ^ lout;
+            ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)])
+        };
+        let (lo_x, hi_x) = halves(lin_x, lout_x, tx);
+        let (lo_y, hi_y) = halves(lin_y, lout_y, ty);
+        let (lo_z, hi_z) = halves(lin_z, lout_z, tz);
         // Only a ray crossing two planes can tie. The three compares cost
         // less than a branch on whether any ray crosses two, which near the
         // root is taken about as often as not.
@@ -228,16 +236,16 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let keep = if tied == 0 {
             [0xffu8; 8]
         } else {
-            scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz])
+            scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz], flip)
         };
         // The rays whose segments touch each child's three sides: a superset of
         // those entering it, in scalar bit arithmetic, so that the vector test
         // below runs only for the (existing) children some ray may enter.
-        let present = tn.child_mask;
+        let present = flip_bits(tn.child_mask, flip);
         let touch = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
         let touched = nonzero_bytes(touch);
         let resident = store.children_resident(tn.first_child);
-        let mut order = flip_bits(touched & present, flip);
+        let mut order = touched & present;
         let halves = ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch };
         // Where every ray stops at the node's children, by the stop depth or
         // by its level of detail (at the node's t_in already, so at each
@@ -257,11 +265,12 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
             }
             continue;
         }
-        // Back to front: ascending index with the direction bits flipped.
+        // Back to front: ascending flipped index.
         while order != 0 {
-            let c = order.trailing_zeros() as usize ^ flip;
+            let i = order.trailing_zeros() as usize;
             order &= order - 1;
-            let (lo, hi, m) = halves.child(c);
+            let c = i ^ flip;
+            let (lo, hi, m) = halves.child(i);
             if m == 0 {
                 continue;
             }
@@ -270,8 +279,9 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
     }
 }
 
-/// The rays' halves of a node's three centre planes (index 1 below, the
-/// child-index bit set), and per child the rays that touch its sides.
+/// The rays' halves of a node's three centre planes (index 1 the side they
+/// enter from, 0 the side they leave by), and per child, by flipped index,
+/// the rays that touch its sides.
 struct ChildHalves {
     lo: [[f32x8; 2]; 3],
     hi: [[f32x8; 2]; 3],
@@ -279,16 +289,16 @@ struct ChildHalves {
 }
 
 impl ChildHalves {
-    /// Child `c`'s segments (the slab intersection of its three halves) and
-    /// the rays that enter it: the slab test drops the children a ray's
-    /// plane order skips.
+    /// The segments of the child of flipped index `i` (the slab intersection
+    /// of its three halves) and the rays that enter it: the slab test drops
+    /// the children a ray's plane order skips.
     #[inline(always)]
-    fn child(&self, c: usize) -> (f32x8, f32x8, u8) {
-        let (bx, by, bz) = (c >> 2, (c >> 1) & 1, c & 1);
+    fn child(&self, i: usize) -> (f32x8, f32x8, u8) {
+        let (bx, by, bz) = (i >> 2, (i >> 1) & 1, i & 1);
         let (lo, hi) = (&self.lo, &self.hi);
         let tin = vmax(lo[0][bx], vmax(lo[1][by], lo[2][bz]));
         let tout = vmin(hi[0][bx], vmin(hi[1][by], hi[2][bz]));
-        (tin, tout, (self.touch >> (8 * c)) as u8 & bits(tin.simd_le(tout)))
+        (tin, tout, (self.touch >> (8 * i)) as u8 & bits(tin.simd_le(tout)))
     }
 }
 
@@ -319,7 +329,7 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         let i = 7 - order.leading_zeros() as usize;
         order ^= 1 << i;
         let c = i ^ flip;
-        let (tin, tout, m) = halves.child(c);
+        let (tin, tout, m) = halves.child(i);
         let m = m & s;
         if m == 0 {
             continue;
@@ -351,17 +361,20 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     s
 }
 
-/// Per child c, in byte c: the rays of `r` whose segments touch c's side of all
-/// three planes (`s*[0]` above, `s*[1]` below) and that `keep` lets enter c.
-/// Eight bytes at once rather than a loop over the children.
+/// Per child i, in byte i: the rays of `r` whose segments touch i's side of all
+/// three planes (`s*[b]` for i's bit b of that axis) and that `keep` lets enter i.
+/// Eight bytes at once rather than a loop over the children: each axis's
+/// two sides, packed where their bytes start, are copied to all their bytes
+/// by one multiplication (no two copies overlap, so no carries), three in
+/// all where spreading each side and `r` on its own took seven.
 #[inline(always)]
 fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> u64 {
-    let spread = |v: u8, pattern: u64| v as u64 * pattern;
-    // Byte c holds the side its index bit names: x is bit 2, y bit 1, z bit 0.
-    let x = spread(sx[0], 0x0000_0000_0101_0101) | spread(sx[1], 0x0101_0101_0000_0000);
-    let y = spread(sy[0], 0x0000_0101_0000_0101) | spread(sy[1], 0x0101_0000_0101_0000);
-    let z = spread(sz[0], 0x0001_0001_0001_0001) | spread(sz[1], 0x0100_0100_0100_0100);
-    x & y & z & spread(r, 0x0101_0101_0101_0101) & keep
+    let wide = |v: u8| v as u64;
+    // Byte i holds the side its index bit names: x is bit 2, y bit 1, z bit 0.
+    let x = (wide(sx[0] & r) | wide(sx[1] & r) << 32) * 0x0101_0101;
+    let y = (wide(sy[0]) | wide(sy[1]) << 16) * 0x0000_0101_0000_0101;
+    let z = (wide(sz[0]) | wide(sz[1]) << 8) * 0x0001_0001_0001_0001;
+    x & y & z & keep
 }
 
 /// Bit c set where byte c of `v` is not zero.
@@ -400,11 +413,12 @@ fn flip_bits(mask: u8, flip: usize) -> u8 {
 }
 
 /// For the tied rays, the scalar's child list (A, A ⊕ P_first, B ⊕ P_last, B by
-/// crossings), with its sort-bit tie rule; returns per child the mask of rays
-/// that may enter it (all untied rays, and the tied rays that list it).
+/// crossings), with its sort-bit tie rule; returns per child, by flipped index
+/// (child c in byte c ⊕ `flip`), the mask of rays that may enter it (all
+/// untied rays, and the tied rays that list it).
 #[cold]
 #[inline(never)]
-fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3]) -> [u8; 8] {
+fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3], flip: usize) -> [u8; 8] {
     let (c, l) = (cross, lin);
     let t = t.map(lanes);
     #[cfg(test)]
@@ -422,7 +436,7 @@ fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3]) -> [u8; 8
         let (tx, ty, tz) = (t(0), t(1), t(2));
         let (tmin, tmax) = (tx.min(ty).min(tz), tx.max(ty).max(tz));
         let (pfirst, plast) = sort_bits([tx, ty, tz], tmin, tmax);
-        push_back_to_front(ma, mb, pfirst, plast, [(); 5], |child, (), ()| keep[child] |= 1 << k);
+        push_back_to_front(ma, mb, pfirst, plast, [(); 5], |child, (), ()| keep[child ^ flip] |= 1 << k);
     }
     keep
 }
