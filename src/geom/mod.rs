@@ -198,7 +198,17 @@ pub fn oct_encode(n: Vec3) -> u16 {
 /// encoder never writes, reads as −1).
 #[inline]
 pub fn oct_decode(code: u16) -> Vec3 {
-    let from = |q: u16| ((q as u8 as i8) as f32 * (1.0 / 127.0)).max(-1.0);
+    // Written as a compare rather than `f32::max`, whose NaN rule (never met
+    // here) cost a compare and a blend per coordinate in every plane leaf's
+    // test; the same value for every code (`oct_decode_l1_clamps_as_max_does`).
+    let from = |q: u16| {
+        let x = (q as u8 as i8) as f32 * (1.0 / 127.0);
+        if x < -1.0 {
+            -1.0
+        } else {
+            x
+        }
+    };
     let (u, v) = (from(code >> 8), from(code & 0xff));
     let z = 1.0 - u.abs() - v.abs();
     let (x, y) = if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
@@ -210,7 +220,17 @@ pub fn oct_decode(code: u16) -> Vec3 {
 /// their slabs along it, so that their test needs no square root.
 #[inline(always)]
 pub fn oct_decode_l1(code: u16) -> Vec3 {
-    let from = |q: u16| ((q as u8 as i8) as f32 * (1.0 / 127.0)).max(-1.0);
+    // Written as a compare rather than `f32::max`, whose NaN rule (never met
+    // here) cost a compare and a blend per coordinate in every plane leaf's
+    // test; the same value for every code (`oct_decode_l1_clamps_as_max_does`).
+    let from = |q: u16| {
+        let x = (q as u8 as i8) as f32 * (1.0 / 127.0);
+        if x < -1.0 {
+            -1.0
+        } else {
+            x
+        }
+    };
     let (u, v) = (from(code >> 8), from(code & 0xff));
     let z = 1.0 - u.abs() - v.abs();
     let (x, y) = if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
@@ -271,6 +291,23 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn oct_decode_l1_clamps_as_max_does() {
+        // The octahedral point as first written, with `f32::max`: the slabs
+        // in every file were measured along it.
+        let with_max = |code: u16| {
+            let from = |q: u16| ((q as u8 as i8) as f32 * (1.0 / 127.0)).max(-1.0);
+            let (u, v) = (from(code >> 8), from(code & 0xff));
+            let z = 1.0 - u.abs() - v.abs();
+            let (x, y) =
+                if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
+            [x, y, z].map(f32::to_bits)
+        };
+        for code in 0..=u16::MAX {
+            assert_eq!(oct_decode_l1(code).to_array().map(f32::to_bits), with_max(code), "code {code:#06x}");
+        }
+    }
 
     #[test]
     fn planes_and_cells_round_trip() {

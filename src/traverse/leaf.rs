@@ -183,9 +183,12 @@ impl LeafShape for Plane {
             return None;
         }
         // s_in and s_out lie on both sides of `bound` (or s_out on it), so the
-        // quotient is in [0, 1] up to rounding.
+        // quotient is in [0, 1] up to rounding. The bound on t is a compare,
+        // not `f32::min`, whose NaN rule (nothing here is NaN: s_out differs
+        // from s_in) cost a compare and a blend in every test.
         let f = ((bound - s_in) / (s_out - s_in)).clamp(0.0, 1.0);
-        Some((tin + (tout - tin) * f).min(tout))
+        let t = tin + (tout - tin) * f;
+        Some(if t > tout { tout } else { t })
     }
 }
 
