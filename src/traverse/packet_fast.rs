@@ -154,6 +154,8 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;
+    // Per axis, all lanes set where the rays move down.
+    let down = [4, 2, 1].map(|bit| if flip & bit != 0 { 0xffu8 } else { 0 });
     stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
         let Entry { tin, tout, node, depth, planes, r } = e;
@@ -204,17 +206,16 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         // direction: as arrays chosen per axis by `flip` they were built in
         // one branch per axis and copied into place (callgrind counted 12
         // spill stores and 12 copies a visit).
-        let sides = |bin: u8, bout: u8, down: bool| {
-            let (above, below) = (!(bin & bout), bin | bout);
-            if down {
-                [below, above]
-            } else {
-                [above, below]
-            }
+        // With the bits flipped where the rays move down, a set bit says the
+        // ray is on the entry side at that end (below when moving up, above
+        // when moving down), so no choice per axis is left.
+        let sides = |bin: u8, bout: u8, f: u8| {
+            let (fin, fout) = (bin ^ f, bout ^ f);
+            [!(fin & fout), fin | fout]
         };
-        let sx = sides(bin_x, bout_x, flip & 4 != 0);
-        let sy = sides(bin_y, bout_y, flip & 2 != 0);
-        let sz = sides(bin_z, bout_z, flip & 1 != 0);
+        let sx = sides(bin_x, bout_x, down[0]);
+        let sy = sides(bin_y, bout_y, down[1]);
+        let sz = sides(bin_z, bout_z, down[2]);
         // A ray's interval on each side it touches. All rays move one way, so
         // each plane has an entry side: a ray there stays from t_in until it
         // crosses at t (or to t_out), and the exit side runs from t (or t_in,
@@ -242,8 +243,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         // those entering it, in scalar bit arithmetic, so that the vector test
         // below runs only for the (existing) children some ray may enter.
         let present = flip_bits(tn.child_mask, flip);
-        let touch = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
-        let touched = nonzero_bytes(touch);
+        let (touch, touched) = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
         let resident = store.children_resident(tn.first_child);
         let mut order = touched & present;
         let halves = ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch };
@@ -362,22 +362,42 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 }
 
 /// Per child i, in byte i: the rays of `r` whose segments touch i's side of all
-/// three planes (`s*[b]` for i's bit b of that axis) and that `keep` lets enter i.
-/// Eight bytes at once rather than a loop over the children: each axis's
-/// two sides, packed where their bytes start, are copied to all their bytes
-/// by one multiplication (no two copies overlap, so no carries), three in
-/// all where spreading each side and `r` on its own took seven.
+/// three planes (`s*[b]` for i's bit b of that axis) and that `keep` lets enter
+/// i; and bit i set where byte i is not zero. Eight bytes at once rather than a
+/// loop over the children: with SSSE3, three byte shuffles of one vector
+/// holding the six sides; without, each axis's two sides, packed where their
+/// bytes start, are copied to all their bytes by one multiplication (no two
+/// copies overlap, so no carries).
 #[inline(always)]
-fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> u64 {
-    let wide = |v: u8| v as u64;
-    // Byte i holds the side its index bit names: x is bit 2, y bit 1, z bit 0.
-    let x = (wide(sx[0] & r) | wide(sx[1] & r) << 32) * 0x0101_0101;
-    let y = (wide(sy[0]) | wide(sy[1]) << 16) * 0x0000_0101_0000_0101;
-    let z = (wide(sz[0]) | wide(sz[1]) << 8) * 0x0001_0001_0001_0001;
-    x & y & z & keep
+fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> (u64, u8) {
+    #[cfg(target_feature = "ssse3")]
+    {
+        use super::simd::u8x16;
+        // Byte i of each index vector picks i's side of one axis: x is bit 2,
+        // y bit 1, z bit 0 of i.
+        const X: u8x16 = u8x16::new([0, 0, 0, 0, 1, 1, 1, 1, 6, 6, 6, 6, 6, 6, 6, 6]);
+        const Y: u8x16 = u8x16::new([2, 2, 3, 3, 2, 2, 3, 3, 6, 6, 6, 6, 6, 6, 6, 6]);
+        const Z: u8x16 = u8x16::new([4, 5, 4, 5, 4, 5, 4, 5, 6, 6, 6, 6, 6, 6, 6, 6]);
+        let v = u8x16::new([sx[0] & r, sx[1] & r, sy[0], sy[1], sz[0], sz[1], 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+        let keep: u8x16 = bytemuck::cast([keep, 0]);
+        let t = v.shuffle(X) & v.shuffle(Y) & v.shuffle(Z) & keep;
+        let empty = t.simd_eq(u8x16::ZERO).to_bitmask() as u8;
+        (bytemuck::cast::<u8x16, [u64; 2]>(t)[0], !empty)
+    }
+    #[cfg(not(target_feature = "ssse3"))]
+    {
+        let wide = |v: u8| v as u64;
+        // Byte i holds the side its index bit names: x is bit 2, y bit 1, z bit 0.
+        let x = (wide(sx[0] & r) | wide(sx[1] & r) << 32) * 0x0101_0101;
+        let y = (wide(sy[0]) | wide(sy[1]) << 16) * 0x0000_0101_0000_0101;
+        let z = (wide(sz[0]) | wide(sz[1]) << 8) * 0x0001_0001_0001_0001;
+        let touch = x & y & z & keep;
+        (touch, nonzero_bytes(touch))
+    }
 }
 
 /// Bit c set where byte c of `v` is not zero.
+#[cfg_attr(target_feature = "ssse3", allow(dead_code))]
 #[inline(always)]
 fn nonzero_bytes(v: u64) -> u8 {
     const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
@@ -522,13 +542,14 @@ mod tests {
             let mut b = || rng.below(256) as u8;
             let (r, sx, sy, sz) = (b(), [b(), b()], [b(), b()], [b(), b()]);
             let keep = [0; 8].map(|_| if rng.below(4) == 0 { rng.below(256) as u8 } else { 0xff });
-            let got = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
+            let (got, touched) = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
             let mut want_touched = 0u8;
             for c in 0..8 {
                 let want = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1] & keep[c];
                 assert_eq!((got >> (8 * c)) as u8, want);
                 want_touched |= ((want != 0) as u8) << c;
             }
+            assert_eq!(touched, want_touched);
             assert_eq!(nonzero_bytes(got), want_touched);
         }
         for v in [0u64, u64::MAX, 0x8000_0000_0000_0000, 0x0000_0000_0000_0001, 0x0100_0080_0000_ff00] {

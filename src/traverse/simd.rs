@@ -3,7 +3,7 @@
 //! VEC- operations. Everything goes through `wide`, which picks SSE, AVX or a
 //! scalar fallback per target: there are no architecture-specific intrinsics here.
 
-pub use wide::{f32x8, i32x8};
+pub use wide::{f32x8, i32x8, u8x16};
 
 /// The lane bits of a comparison mask (the thesis's bitfield result of a
 /// VEC-COMPARE): bit k set when lane k compared true.
