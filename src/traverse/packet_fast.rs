@@ -231,9 +231,9 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         // Only a ray crossing two planes can tie. The three compares cost
         // less than a branch on whether any ray crosses two, which near the
         // root is taken about as often as not.
-        let (cxy, cyz, cxz) = (cx & cy, cy & cz, cx & cz);
+        let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
         let tied =
-            r & ((bits(tx.simd_eq(ty)) & cxy) | (bits(ty.simd_eq(tz)) & cyz) | (bits(tx.simd_eq(tz)) & cxz));
+            r & bits((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
         let keep = if tied == 0 {
             [0xffu8; 8]
         } else {

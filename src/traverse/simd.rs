@@ -3,12 +3,12 @@
 //! VEC- operations. Everything goes through `wide`, which picks SSE, AVX or a
 //! scalar fallback per target: there are no architecture-specific intrinsics here.
 
-pub use wide::{f32x8, i32x8};
 /// Byte vectors, for the byte shuffles `packet-fast` uses where SSSE3 has
 /// them (without it `wide` shuffles lane by lane, slower than the scalar
 /// arithmetic the traversal uses instead).
 #[cfg(target_feature = "ssse3")]
 pub use wide::u8x16;
+pub use wide::{f32x8, i32x8};
 
 /// The lane bits of a comparison mask (the thesis's bitfield result of a
 /// VEC-COMPARE): bit k set when lane k compared true.
