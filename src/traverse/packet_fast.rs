@@ -234,16 +234,17 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
         let tied =
             r & bits((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
-        let keep = if tied == 0 {
-            [0xffu8; 8]
-        } else {
-            scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz], flip)
-        };
         // The rays whose segments touch each child's three sides: a superset of
         // those entering it, in scalar bit arithmetic, so that the vector test
         // below runs only for the (existing) children some ray may enter.
+        // Tied rays may enter only the children on the scalar's list.
         let present = flip_bits(tn.child_mask, flip);
-        let (touch, touched) = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
+        let (mut touch, mut touched) = touch_masks(r, sx, sy, sz);
+        if tied != 0 {
+            let keep = scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz], flip);
+            touch &= u64::from_le_bytes(keep);
+            touched = nonzero_bytes(touch);
+        }
         let resident = store.children_resident(tn.first_child);
         let mut order = touched & present;
         let halves = ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch };
@@ -362,14 +363,14 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 }
 
 /// Per child i, in byte i: the rays of `r` whose segments touch i's side of all
-/// three planes (`s*[b]` for i's bit b of that axis) and that `keep` lets enter
-/// i; and bit i set where byte i is not zero. Eight bytes at once rather than a
+/// three planes (`s*[b]` for i's bit b of that axis); and bit i set where byte
+/// i is not zero. Eight bytes at once rather than a
 /// loop over the children: with SSSE3, three byte shuffles of one vector
 /// holding the six sides; without, each axis's two sides, packed where their
 /// bytes start, are copied to all their bytes by one multiplication (no two
 /// copies overlap, so no carries).
 #[inline(always)]
-fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> (u64, u8) {
+fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2]) -> (u64, u8) {
     #[cfg(target_feature = "ssse3")]
     {
         use super::simd::u8x16;
@@ -379,8 +380,7 @@ fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> (u64,
         const Y: u8x16 = u8x16::new([2, 2, 3, 3, 2, 2, 3, 3, 6, 6, 6, 6, 6, 6, 6, 6]);
         const Z: u8x16 = u8x16::new([4, 5, 4, 5, 4, 5, 4, 5, 6, 6, 6, 6, 6, 6, 6, 6]);
         let v = u8x16::new([sx[0] & r, sx[1] & r, sy[0], sy[1], sz[0], sz[1], 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
-        let keep: u8x16 = bytemuck::cast([keep, 0]);
-        let t = v.shuffle(X) & v.shuffle(Y) & v.shuffle(Z) & keep;
+        let t = v.shuffle(X) & v.shuffle(Y) & v.shuffle(Z);
         let empty = t.simd_eq(u8x16::ZERO).to_bitmask() as u8;
         (bytemuck::cast::<u8x16, [u64; 2]>(t)[0], !empty)
     }
@@ -391,13 +391,12 @@ fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2], keep: u64) -> (u64,
         let x = (wide(sx[0] & r) | wide(sx[1] & r) << 32) * 0x0101_0101;
         let y = (wide(sy[0]) | wide(sy[1]) << 16) * 0x0000_0101_0000_0101;
         let z = (wide(sz[0]) | wide(sz[1]) << 8) * 0x0001_0001_0001_0001;
-        let touch = x & y & z & keep;
+        let touch = x & y & z;
         (touch, nonzero_bytes(touch))
     }
 }
 
 /// Bit c set where byte c of `v` is not zero.
-#[cfg_attr(target_feature = "ssse3", allow(dead_code))]
 #[inline(always)]
 fn nonzero_bytes(v: u64) -> u8 {
     const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
@@ -542,15 +541,18 @@ mod tests {
             let mut b = || rng.below(256) as u8;
             let (r, sx, sy, sz) = (b(), [b(), b()], [b(), b()], [b(), b()]);
             let keep = [0; 8].map(|_| if rng.below(4) == 0 { rng.below(256) as u8 } else { 0xff });
-            let (got, touched) = touch_masks(r, sx, sy, sz, u64::from_le_bytes(keep));
-            let mut want_touched = 0u8;
+            let (got, touched) = touch_masks(r, sx, sy, sz);
+            let kept = got & u64::from_le_bytes(keep);
+            let (mut want_touched, mut want_kept) = (0u8, 0u8);
             for c in 0..8 {
-                let want = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1] & keep[c];
+                let want = r & sx[c >> 2] & sy[(c >> 1) & 1] & sz[c & 1];
                 assert_eq!((got >> (8 * c)) as u8, want);
                 want_touched |= ((want != 0) as u8) << c;
+                want_kept |= ((want & keep[c] != 0) as u8) << c;
             }
             assert_eq!(touched, want_touched);
             assert_eq!(nonzero_bytes(got), want_touched);
+            assert_eq!(nonzero_bytes(kept), want_kept);
         }
         for v in [0u64, u64::MAX, 0x8000_0000_0000_0000, 0x0000_0000_0000_0001, 0x0100_0080_0000_ff00] {
             let want = (0..8).fold(0u8, |m, c| m | ((((v >> (8 * c)) & 0xff) != 0) as u8) << c);
