@@ -198,21 +198,7 @@ pub fn oct_encode(n: Vec3) -> u16 {
 /// encoder never writes, reads as −1).
 #[inline]
 pub fn oct_decode(code: u16) -> Vec3 {
-    // Written as a compare rather than `f32::max`, whose NaN rule (never met
-    // here) cost a compare and a blend per coordinate in every plane leaf's
-    // test; the same value for every code (`oct_decode_l1_clamps_as_max_does`).
-    let from = |q: u16| {
-        let x = (q as u8 as i8) as f32 * (1.0 / 127.0);
-        if x < -1.0 {
-            -1.0
-        } else {
-            x
-        }
-    };
-    let (u, v) = (from(code >> 8), from(code & 0xff));
-    let z = 1.0 - u.abs() - v.abs();
-    let (x, y) = if z < 0.0 { ((1.0 - v.abs()) * sign(u), (1.0 - u.abs()) * sign(v)) } else { (u, v) };
-    Vec3::new(x, y, z).normalize()
+    oct_decode_l1(code).normalize()
 }
 
 /// The direction of an octahedral code before [`oct_decode`] normalises it:
