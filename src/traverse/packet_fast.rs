@@ -200,15 +200,14 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
         // Which side of each plane a ray's segment touches, as lane bitfields,
         // indexed by the bit of the flipped child index i = c ⊕ flip: 1 is the
-        // side the rays enter from (below when moving up), 0 the one they
-        // leave by. Flipped indices are the order children are taken in, so
-        // a child's halves are read with i's bits and no branch on the
-        // direction: as arrays chosen per axis by `flip` they were built in
-        // one branch per axis and copied into place (callgrind counted 12
-        // spill stores and 12 copies a visit).
-        // With the bits flipped where the rays move down, a set bit says the
-        // ray is on the entry side at that end (below when moving up, above
-        // when moving down), so no choice per axis is left.
+        // side the rays enter from (below when moving up, above when moving
+        // down), 0 the one they leave by. Flipped indices are the order
+        // children are taken in, so a child's halves are read with i's bits
+        // and no branch on the direction: as arrays chosen per axis by `flip`
+        // they were built in one branch per axis and copied into place
+        // (callgrind counted 12 spill stores and 12 copies a visit). With the
+        // point-side bits flipped where the rays move down, a set bit says the
+        // ray is on the entry side at that end, so no choice per axis is left.
         let sides = |bin: u8, bout: u8, f: u8| {
             let (fin, fout) = (bin ^ f, bout ^ f);
             [!(fin & fout), fin | fout]
@@ -221,17 +220,15 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         // crosses at t (or to t_out), and the exit side runs from t (or t_in,
         // for a ray that starts there and so cannot cross) to t_out. Lanes a
         // side bitfield excludes hold junk.
-        let halves = |lin: f32x8, lout: f32x8, t: f32x8| {
-            let crossed = lin ^ lout;
-            ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)])
-        };
-        let (lo_x, hi_x) = halves(lin_x, lout_x, tx);
-        let (lo_y, hi_y) = halves(lin_y, lout_y, ty);
-        let (lo_z, hi_z) = halves(lin_z, lout_z, tz);
+        let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
+        let halves =
+            |crossed: f32x8, t: f32x8| ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)]);
+        let (lo_x, hi_x) = halves(vx, tx);
+        let (lo_y, hi_y) = halves(vy, ty);
+        let (lo_z, hi_z) = halves(vz, tz);
         // Only a ray crossing two planes can tie. The three compares cost
         // less than a branch on whether any ray crosses two, which near the
         // root is taken about as often as not.
-        let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
         let tied =
             r & bits((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
         // The rays whose segments touch each child's three sides: a superset of
@@ -364,11 +361,11 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 
 /// Per child i, in byte i: the rays of `r` whose segments touch i's side of all
 /// three planes (`s*[b]` for i's bit b of that axis); and bit i set where byte
-/// i is not zero. Eight bytes at once rather than a
-/// loop over the children: with SSSE3, three byte shuffles of one vector
-/// holding the six sides; without, each axis's two sides, packed where their
-/// bytes start, are copied to all their bytes by one multiplication (no two
-/// copies overlap, so no carries).
+/// i is not zero. Eight bytes at once rather than a loop over the children:
+/// with SSSE3, three byte shuffles of one vector holding the six sides;
+/// without, each axis's two sides, packed where their bytes start, are copied
+/// to all their bytes by one multiplication (no two copies overlap, so no
+/// carries).
 #[inline(always)]
 fn touch_masks(r: u8, sx: [u8; 2], sy: [u8; 2], sz: [u8; 2]) -> (u64, u8) {
     #[cfg(target_feature = "ssse3")]
