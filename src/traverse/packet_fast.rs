@@ -151,14 +151,9 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
 ) {
     let mut s = seg.hit_root;
     let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-    let [ax, ay, az] = seg.a;
-    let [dx, dy, dz] = seg.d;
-    let [ix, iy, iz] = seg.inv;
-    // Per axis, all lanes set where the rays move down.
-    let down = [4, 2, 1].map(|bit| if flip & bit != 0 { 0xffu8 } else { 0 });
     stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
-        let Entry { tin, tout, node, depth, planes, r } = e;
+        let Entry { tin, node, depth, r, .. } = e;
         let mut r = r & s;
         if r == 0 {
             continue;
@@ -170,7 +165,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         let read = depth < stop_depth && !(LOD && small == r);
         let tn = if read { store.node(node) } else { Descriptor::default() };
         if tn.is_leaf() {
-            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, planes, tin, tout, r);
+            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, e.planes, tin, e.tout, r);
             s ^= done;
             if s == 0 {
                 return;
@@ -185,66 +180,10 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
                 return;
             }
         }
-        let [px, py, pz] = planes.map(f32x8::splat);
-        // The scalar's sign masks and clamped plane parameters, lane by lane.
-        let (lin_x, lin_y, lin_z) =
-            ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
-        let (lout_x, lout_y, lout_z) =
-            ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
-        let [bin_x, bin_y, bin_z] = [lin_x, lin_y, lin_z].map(bits);
-        let [bout_x, bout_y, bout_z] = [lout_x, lout_y, lout_z].map(bits);
-        let (cx, cy, cz) = (bin_x ^ bout_x, bin_y ^ bout_y, bin_z ^ bout_z);
-        // Where a plane is not crossed the parameter is never used, so it needs no
-        // write mask (it may even be NaN, for a zero direction component).
-        let cross = |plane: f32x8, a: f32x8, inv: f32x8| vmin(vmax((plane - a) * inv, tin), tout);
-        let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
-        // Which side of each plane a ray's segment touches, as lane bitfields,
-        // indexed by the bit of the flipped child index i = c ⊕ flip: 1 is the
-        // side the rays enter from (below when moving up, above when moving
-        // down), 0 the one they leave by. Flipped indices are the order
-        // children are taken in, so a child's halves are read with i's bits
-        // and no branch on the direction: as arrays chosen per axis by `flip`
-        // they were built in one branch per axis and copied into place
-        // (callgrind counted 12 spill stores and 12 copies a visit). With the
-        // point-side bits flipped where the rays move down, a set bit says the
-        // ray is on the entry side at that end, so no choice per axis is left.
-        let sides = |bin: u8, bout: u8, f: u8| {
-            let (fin, fout) = (bin ^ f, bout ^ f);
-            [!(fin & fout), fin | fout]
-        };
-        let sx = sides(bin_x, bout_x, down[0]);
-        let sy = sides(bin_y, bout_y, down[1]);
-        let sz = sides(bin_z, bout_z, down[2]);
-        // A ray's interval on each side it touches. All rays move one way, so
-        // each plane has an entry side: a ray there stays from t_in until it
-        // crosses at t (or to t_out), and the exit side runs from t (or t_in,
-        // for a ray that starts there and so cannot cross) to t_out. Lanes a
-        // side bitfield excludes hold junk.
-        let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
-        let halves =
-            |crossed: f32x8, t: f32x8| ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)]);
-        let (lo_x, hi_x) = halves(vx, tx);
-        let (lo_y, hi_y) = halves(vy, ty);
-        let (lo_z, hi_z) = halves(vz, tz);
-        // Only a ray crossing two planes can tie. The three compares cost
-        // less than a branch on whether any ray crosses two, which near the
-        // root is taken about as often as not.
-        let tied =
-            r & bits((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
-        // The rays whose segments touch each child's three sides: a superset of
-        // those entering it, in scalar bit arithmetic, so that the vector test
-        // below runs only for the (existing) children some ray may enter.
-        // Tied rays may enter only the children on the scalar's list.
+        let (halves, touched) = child_halves(seg, &e, r, flip);
         let present = flip_bits(tn.child_mask, flip);
-        let (mut touch, mut touched) = touch_masks(r, sx, sy, sz);
-        if tied != 0 {
-            let keep = scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz], flip);
-            touch &= u64::from_le_bytes(keep);
-            touched = nonzero_bytes(touch);
-        }
         let resident = store.children_resident(tn.first_child);
         let mut order = touched & present;
-        let halves = ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch };
         // Where every ray stops at the node's children, by the stop depth or
         // by its level of detail (at the node's t_in already, so at each
         // child's, which is no nearer: the footprint grows along the ray),
@@ -275,6 +214,75 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
             stack.push(e.child(&tn, resident, c, lo, hi, m));
         }
     }
+}
+
+/// The rays' halves of the centre planes of the node of `e` for the rays of
+/// `r` (its live ones), and the children (by flipped index) whose three
+/// sides some ray's segment touches: a visit's vector work and lane
+/// bitfields, before the node's own children are known.
+#[inline(always)]
+fn child_halves(seg: &Segments, e: &Entry, r: u8, flip: usize) -> (ChildHalves, u8) {
+    let Entry { tin, tout, planes, .. } = *e;
+    let [ax, ay, az] = seg.a;
+    let [dx, dy, dz] = seg.d;
+    let [ix, iy, iz] = seg.inv;
+    // Per axis, all lanes set where the rays move down.
+    let down = [4, 2, 1].map(|bit| if flip & bit != 0 { 0xffu8 } else { 0 });
+    let [px, py, pz] = planes.map(f32x8::splat);
+    // The scalar's sign masks and clamped plane parameters, lane by lane.
+    let (lin_x, lin_y, lin_z) =
+        ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
+    let (lout_x, lout_y, lout_z) =
+        ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
+    let [bin_x, bin_y, bin_z] = [lin_x, lin_y, lin_z].map(bits);
+    let [bout_x, bout_y, bout_z] = [lout_x, lout_y, lout_z].map(bits);
+    let (cx, cy, cz) = (bin_x ^ bout_x, bin_y ^ bout_y, bin_z ^ bout_z);
+    // Where a plane is not crossed the parameter is never used, so it needs no
+    // write mask (it may even be NaN, for a zero direction component).
+    let cross = |plane: f32x8, a: f32x8, inv: f32x8| vmin(vmax((plane - a) * inv, tin), tout);
+    let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
+    // Which side of each plane a ray's segment touches, as lane bitfields,
+    // indexed by the bit of the flipped child index i = c ⊕ flip: 1 is the
+    // side the rays enter from (below when moving up, above when moving
+    // down), 0 the one they leave by. Flipped indices are the order
+    // children are taken in, so a child's halves are read with i's bits
+    // and no branch on the direction: as arrays chosen per axis by `flip`
+    // they were built in one branch per axis and copied into place
+    // (callgrind counted 12 spill stores and 12 copies a visit). With the
+    // point-side bits flipped where the rays move down, a set bit says the
+    // ray is on the entry side at that end, so no choice per axis is left.
+    let sides = |bin: u8, bout: u8, f: u8| {
+        let (fin, fout) = (bin ^ f, bout ^ f);
+        [!(fin & fout), fin | fout]
+    };
+    let sx = sides(bin_x, bout_x, down[0]);
+    let sy = sides(bin_y, bout_y, down[1]);
+    let sz = sides(bin_z, bout_z, down[2]);
+    // A ray's interval on each side it touches. All rays move one way, so
+    // each plane has an entry side: a ray there stays from t_in until it
+    // crosses at t (or to t_out), and the exit side runs from t (or t_in,
+    // for a ray that starts there and so cannot cross) to t_out. Lanes a
+    // side bitfield excludes hold junk.
+    let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
+    let halves = |crossed: f32x8, t: f32x8| ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)]);
+    let (lo_x, hi_x) = halves(vx, tx);
+    let (lo_y, hi_y) = halves(vy, ty);
+    let (lo_z, hi_z) = halves(vz, tz);
+    // Only a ray crossing two planes can tie. The three compares cost
+    // less than a branch on whether any ray crosses two, which near the
+    // root is taken about as often as not.
+    let tied = r & bits((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
+    // The rays whose segments touch each child's three sides: a superset of
+    // those entering it, in scalar bit arithmetic, so that the vector test
+    // runs only for the (existing) children some ray may enter. Tied rays
+    // may enter only the children on the scalar's list.
+    let (mut touch, mut touched) = touch_masks(r, sx, sy, sz);
+    if tied != 0 {
+        let keep = scalar_lists(tied, [cx, cy, cz], [bin_x, bin_y, bin_z], [tx, ty, tz], flip);
+        touch &= u64::from_le_bytes(keep);
+        touched = nonzero_bytes(touch);
+    }
+    (ChildHalves { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch }, touched)
 }
 
 /// The rays' halves of a node's three centre planes (index 1 the side they
