@@ -101,31 +101,28 @@ def main():
     ratios = {n: [] for n in names[:-1]}
     print(f"camera: {' '.join(camera)}")
     scratch = tempfile.mkdtemp(prefix="versus_embree.")
+    picture = os.path.join(scratch, "render.png")
     try:
-        rounds(a, packets, common, names, figures, ratios, os.path.join(scratch, "render.png"))
+        for r in range(a.rounds):
+            row = {}
+            for k in packets:
+                out = run([a.embree, a.mesh, "--json", "--packet", str(k)] + common)
+                row[f"embree{k}"] = json_line(out, a.embree)["mrays_per_s"]
+            cmd = [a.svocast, "render", a.svo, "--json", "-o", picture] + common + a.args.split()
+            rec = json_line(run(cmd), a.svocast)
+            row["svocast"] = rec["mrays_per_s"]
+            for n in names:
+                figures[n].append(row[n])
+            for n in ratios:
+                ratios[n].append(row["svocast"] / row[n])
+            label = f"svocast {rec['algo']} ({rec['leaf']} leaves)"
+            cells = ", ".join(f"{n} {row[n]:.2f}" for n in names[:-1])
+            rs = ", ".join(f"{row['svocast'] / row[n]:.2f}x {n}" for n in ratios)
+            print(f"round {r + 1}: {cells}, {label} {row['svocast']:.2f} Mrays/s ({rs})")
     finally:
         shutil.rmtree(scratch)
     print("median Mrays/s: " + ", ".join(f"{n} {statistics.median(figures[n]):.2f}" for n in names))
     print("median ratio, svocast to " + ", ".join(f"{n} {statistics.median(ratios[n]):.2f}x" for n in ratios))
-
-
-def rounds(a, packets, common, names, figures, ratios, picture):
-    for r in range(a.rounds):
-        row = {}
-        for k in packets:
-            out = run([a.embree, a.mesh, "--json", "--packet", str(k)] + common)
-            row[f"embree{k}"] = json_line(out, a.embree)["mrays_per_s"]
-        cmd = [a.svocast, "render", a.svo, "--json", "-o", picture] + common + a.args.split()
-        rec = json_line(run(cmd), a.svocast)
-        row["svocast"] = rec["mrays_per_s"]
-        for n in names:
-            figures[n].append(row[n])
-        for n in ratios:
-            ratios[n].append(row["svocast"] / row[n])
-        label = f"svocast {rec['algo']} ({rec['leaf']} leaves)"
-        cells = ", ".join(f"{n} {row[n]:.2f}" for n in names[:-1])
-        rs = ", ".join(f"{row['svocast'] / row[n]:.2f}x {n}" for n in ratios)
-        print(f"round {r + 1}: {cells}, {label} {row['svocast']:.2f} Mrays/s ({rs})")
 
 
 if __name__ == "__main__":
