@@ -18,6 +18,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+use svocast::geom::ParentSlab;
 use svocast::mesh::Mesh;
 use svocast::octree::{Octree, NODE_BYTES};
 use svocast::render::framing::BOUNDS_DEPTH;
@@ -116,7 +117,8 @@ struct InfoArgs {
     /// root_size, nodes, nodes_per_level, disk_bytes, runtime_bytes, page_size,
     /// pages, subspaces, codec, plane_leaves (leaves with a plane-leaf slab),
     /// leaf_shape_bytes (the descriptor bytes those slabs use) and
-    /// leaf_shape_added_bytes (what they add to the nodes: 0).
+    /// leaf_shape_added_bytes (what they add to the nodes: 0) and parent_slabs
+    /// (inner nodes whose leaves lie in one thin slab, in bytes they have free).
     #[arg(long)]
     json: bool,
 }
@@ -530,6 +532,10 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
     // SLAB_BYTES of each such leaf and add none to the node's 12.
     let plane_leaves = tree.nodes.iter().filter(|d| slab_of(d).is_some()).count() as u64;
     let leaf_shape_bytes = plane_leaves * SLAB_BYTES;
+    // Their parents' slabs use an inner node's free flag and attribute bytes.
+    let parent_slabs = (tree.nodes.iter().zip(&tree.attrs))
+        .filter(|(d, a)| !d.is_leaf() && ParentSlab::from_bits(d.flags, a.spare).is_some())
+        .count() as u64;
     if a.json {
         let j = serde_json::json!({
             "file": a.file, "version": header.version, "levels": tree.levels,
@@ -540,6 +546,7 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
             "page_size": header.page_size, "pages": header.page_count, "subspaces": svo.links.len(),
             "codec": format!("{:?}", svo.codec()).to_lowercase(),
             "plane_leaves": plane_leaves, "leaf_shape_bytes": leaf_shape_bytes, "leaf_shape_added_bytes": 0,
+            "parent_slabs": parent_slabs,
         });
         println!("{j}");
     } else {
@@ -555,6 +562,10 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
         println!(
             "  plane leaves {} ({} bytes of slabs, in the leaves' free descriptor bytes: none added)",
             plane_leaves, leaf_shape_bytes
+        );
+        println!(
+            "  parent slabs {} (flat groups of plane leaves, in the parents' free flag and attribute bytes: none added)",
+            parent_slabs
         );
         println!(
             "  pages       {} of {} nodes, {} subspace links",

@@ -159,6 +159,41 @@ impl Slab {
     }
 }
 
+/// Parent slabs in units of 1/[`PARENT_SLAB_STEPS`] of the parent's half edge.
+pub const PARENT_SLAB_STEPS: f32 = 127.0;
+
+/// The thickest parent slab the voxelizer keeps, in leaf edges, along the
+/// parent's normal. Thinner slabs are hit more exactly, thicker ones cover
+/// more parents (the framed dragon at 10 levels: 0.3 keeps 90 % of the
+/// parents of leaves; README, "Leaf shapes").
+pub const PARENT_SLAB_MAX: f64 = 0.3;
+
+/// A plane leaf's parent's slab: where all of its children's slabs lie
+/// within a thin slab along the parent's own stored normal, the points p of
+/// the parent's cube with lo ≤ n·(p − c)/u ≤ lo + thick (u = half edge /
+/// [`PARENT_SLAB_STEPS`]), so that a ray meets a flat patch of eight leaves
+/// in one test. An inner node's descriptor has no free bytes but `flags`:
+/// [`FLAG_SLAB`] says the node has one, the other seven bits hold `thick`,
+/// and `lo` is the attributes' spare byte.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParentSlab {
+    pub lo: i8,
+    pub thick: u8,
+}
+
+impl ParentSlab {
+    /// The parent slab an inner node's `flags` and attribute `spare` hold.
+    #[inline(always)]
+    pub fn from_bits(flags: u8, spare: u8) -> Option<ParentSlab> {
+        (flags & FLAG_SLAB != 0).then_some(ParentSlab { lo: spare as i8, thick: flags >> 1 })
+    }
+    /// The `flags` and `spare` bytes holding this slab (`thick` < 128).
+    pub fn bits(self) -> (u8, u8) {
+        debug_assert!(self.thick < 128);
+        (FLAG_SLAB | self.thick << 1, self.lo as u8)
+    }
+}
+
 /// Bytes of a leaf's descriptor a slab uses (its `first_child` and `flags`,
 /// free in a leaf: a slab adds nothing to a node's 12 bytes).
 pub const SLAB_BYTES: u64 = 5;

@@ -3,10 +3,13 @@
 //! nodes are quantised once the hierarchy stands.
 
 use super::{BuildNode, Descriptor, Octree};
-use crate::geom::{child_cell, RootCube};
+use crate::geom::{
+    child_cell, oct_decode_l1, oct_encode, ParentSlab, RootCube, PARENT_SLAB_MAX, PARENT_SLAB_STEPS,
+    SLAB_STEPS,
+};
 use crate::mesh::Mesh;
 use crate::voxelize::{self, Options, Voxel, VoxelizeError};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// The average of child colours (rounded to nearest) and normals, the rule every
 /// inner node follows. The normal is the normalised mean; where the children's
@@ -44,9 +47,87 @@ pub fn parent_level(below: &[(u64, BuildNode)]) -> Vec<(u64, BuildNode)> {
             i += 1;
         }
         let (color, normal) = average(&group);
-        level.push((parent, BuildNode { color, child_mask: mask, normal, slab: BuildNode::NO_SLAB }));
+        // Only the leaves' parents: children are all leaves or none are.
+        let slab = if group[0].child_mask == 0 {
+            parent_slab(mask, &group, normal)
+                .map_or(BuildNode::NO_SLAB, |p| [p.lo as i16, p.lo as i16 + p.thick as i16])
+        } else {
+            BuildNode::NO_SLAB
+        };
+        level.push((parent, BuildNode { color, child_mask: mask, normal, slab }));
     }
     level
+}
+
+/// The slab along the parent's stored normal that holds every child leaf's
+/// slab within its cube (a leaf without one, its whole cube), rounded
+/// outwards to [`ParentSlab`]'s steps, if it is at most [`PARENT_SLAB_MAX`]
+/// leaf edges thick. Each leaf's part of its slab is a convex polytope, so
+/// its extent along the parent's normal is reached at a vertex: a cube corner
+/// inside the slab or a crossing of a cube edge with one of its planes. In
+/// units of the parent's half edge (one leaf edge), centred on the parent, so
+/// the result holds at every depth. `children`: the leaves of `mask`, in slot
+/// order.
+pub fn parent_slab(mask: u8, children: &[BuildNode], normal: [f32; 3]) -> Option<ParentSlab> {
+    let slots = (0..8).filter(|&slot| mask & (1 << slot) != 0);
+    let leaves = slots.zip(children).map(|(slot, c)| (slot, oct_encode(Vec3::from(c.normal)), c.slab));
+    parent_slab_of(leaves, oct_encode(Vec3::from(normal)))
+}
+
+/// [`parent_slab`] from the stored leaves (slot, normal code, slab [lo, hi],
+/// lo > hi for none) and the parent's normal code.
+pub fn parent_slab_of(
+    leaves: impl Iterator<Item = (usize, u16, [i16; 2])>,
+    normal: u16,
+) -> Option<ParentSlab> {
+    let np = oct_decode_l1(normal).as_dvec3();
+    let max = PARENT_SLAB_MAX * np.length();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (slot, code, [a, b]) in leaves {
+        // A set child-index bit is the lower half of that axis.
+        let side = |bit: usize| if slot & bit != 0 { -0.5 } else { 0.5 };
+        let centre = DVec3::new(side(4), side(2), side(1));
+        let corner = |k: usize| {
+            let s = |bit: usize| if k & bit != 0 { 0.5 } else { -0.5 };
+            centre + DVec3::new(s(4), s(2), s(1))
+        };
+        // Each corner's place along the parent's normal and the leaf's.
+        let v: [f64; 8] = std::array::from_fn(|k| np.dot(corner(k)));
+        if a > b {
+            v.iter().for_each(|&v| (lo, hi) = (lo.min(v), hi.max(v)));
+        } else {
+            let nc = oct_decode_l1(code).as_dvec3();
+            let unit = 0.5 / SLAB_STEPS as f64;
+            let (a, b) = (a as f64 * unit, b as f64 * unit);
+            let s: [f64; 8] = std::array::from_fn(|k| nc.dot(corner(k) - centre));
+            for k in 0..8 {
+                if (a..=b).contains(&s[k]) {
+                    (lo, hi) = (lo.min(v[k]), hi.max(v[k]));
+                }
+                for bit in [4usize, 2, 1] {
+                    let j = k | bit;
+                    if k & bit != 0 {
+                        continue;
+                    }
+                    for bound in [a, b] {
+                        if (s[k] - bound) * (s[j] - bound) < 0.0 {
+                            let x = v[k] + (v[j] - v[k]) * ((bound - s[k]) / (s[j] - s[k]));
+                            (lo, hi) = (lo.min(x), hi.max(x));
+                        }
+                    }
+                }
+            }
+        }
+        if hi - lo > max {
+            return None;
+        }
+    }
+    if lo > hi {
+        return None;
+    }
+    let steps = PARENT_SLAB_STEPS as f64;
+    let (lo, hi) = ((lo * steps).floor().max(-127.0), (hi * steps).ceil().min(127.0));
+    Some(ParentSlab { lo: lo as i8, thick: (hi - lo) as u8 })
 }
 
 /// Where [`ChunkedBuild`] puts each finished node. At every depth the nodes

@@ -6,7 +6,9 @@
 mod build;
 mod node;
 
-pub use build::{average, build_from_voxels, parent_level, ChunkedBuild, LevelSink};
+pub use build::{
+    average, build_from_voxels, parent_level, parent_slab, parent_slab_of, ChunkedBuild, LevelSink,
+};
 pub use node::{Attributes, BuildNode, Descriptor, NodeStore, NODE_BYTES};
 
 use crate::geom::RootCube;

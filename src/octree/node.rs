@@ -18,7 +18,7 @@
 //! once, at the end.
 
 use crate::geom::{oct_decode, oct_encode, RootCube};
-use crate::geom::{Slab, FLAG_SLAB};
+use crate::geom::{ParentSlab, Slab, FLAG_SLAB};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -89,7 +89,7 @@ static RANK: [u8; 256] = {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct Attributes {
     pub color: [u8; 3],
-    /// Reserved, written zero.
+    /// A leaves' parent's [`ParentSlab`] `lo`; zero elsewhere.
     pub spare: u8,
 }
 
@@ -105,8 +105,8 @@ pub struct BuildNode {
     pub color: [u8; 3],
     pub child_mask: u8,
     pub normal: [f32; 3],
-    /// A leaf's slab bounds [lo, hi] ([`crate::traverse::leaf::Slab`]); lo > hi
-    /// for none. Inner nodes' are ignored.
+    /// A leaf's slab bounds [lo, hi] ([`crate::traverse::leaf::Slab`]), or
+    /// an inner node's [`ParentSlab`] as [lo, lo + thick]; lo > hi for none.
     pub slab: [i16; 2],
 }
 
@@ -125,11 +125,19 @@ impl BuildNode {
     pub fn quantise(&self) -> (Descriptor, Attributes) {
         let normal = oct_encode(Vec3::from(self.normal));
         let [lo, hi] = self.slab;
+        let leaf = self.child_mask == 0;
         let (first_child, flags) =
-            if self.child_mask == 0 && lo <= hi { (Slab { lo, hi }.bits(), FLAG_SLAB) } else { (0, 0) };
+            if leaf && lo <= hi { (Slab { lo, hi }.bits(), FLAG_SLAB) } else { (0, 0) };
+        // An inner node's slab is a parent slab ([`ParentSlab`]), in `flags`
+        // and the spare attribute byte.
+        let (flags, spare) = if !leaf && lo <= hi {
+            ParentSlab { lo: lo as i8, thick: (hi - lo) as u8 }.bits()
+        } else {
+            (flags, 0)
+        };
         (
             Descriptor { first_child, child_mask: self.child_mask, flags, normal },
-            Attributes { color: self.color, spare: 0 },
+            Attributes { color: self.color, spare },
         )
     }
 }

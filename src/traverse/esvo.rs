@@ -32,7 +32,7 @@
 //! subtraction is exact in [1, 2], instead of the fused plane·c − bias with its
 //! cancellation.
 
-use super::leaf::{half_of, LeafShape};
+use super::leaf::{half_of, parent_hit, LeafShape, ParentHit, FLAG_SLAB};
 use super::scalar::Segment;
 use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::RootCube;
@@ -249,20 +249,34 @@ fn trace<const BOUNDED: bool, const LOD: bool, L: LeafShape, S: NodeStore + ?Siz
                     }
                     // Missed: on past the leaf as past an empty cell.
                 } else {
-                    // PUSH
-                    stack[scale as usize] = (parent, t_max);
-                    parent = child;
-                    scale -= 1;
-                    scale_exp2 *= 0.5;
-                    idx = 0;
-                    for k in 0..3 {
-                        if t_at(k, pos[k] + scale_exp2) > t_min {
-                            idx |= 4 >> k;
-                            pos[k] += scale_exp2;
+                    // A plane leaves' parent with a slab: its cell is hit
+                    // there, passed over, or walked.
+                    let shaped = if L::PARENTS && cd.flags & FLAG_SLAB != 0 {
+                        let cell = (pos, scale_exp2, octant);
+                        parent_shape_hit::<L, S>(store, &cube, origin, dir, &cd, child, S_MAX - scale, cell)
+                    } else {
+                        None
+                    };
+                    match shaped {
+                        Some(ParentHit::Hit(node, t)) => return bound(Hit { node, t }),
+                        Some(ParentHit::Miss) => {}
+                        Some(ParentHit::Descend) | None => {
+                            // PUSH
+                            stack[scale as usize] = (parent, t_max);
+                            parent = child;
+                            scale -= 1;
+                            scale_exp2 *= 0.5;
+                            idx = 0;
+                            for k in 0..3 {
+                                if t_at(k, pos[k] + scale_exp2) > t_min {
+                                    idx |= 4 >> k;
+                                    pos[k] += scale_exp2;
+                                }
+                            }
+                            t_max = tv_max;
+                            continue;
                         }
                     }
-                    t_max = tv_max;
-                    continue;
                 }
             }
         }
@@ -321,8 +335,47 @@ fn shape_hit<L: LeafShape>(
     dir: Vec3,
     leaf: &Descriptor,
     depth: u32,
-    (pos, s, octant): ([f32; 3], f32, usize),
+    cell: ([f32; 3], f32, usize),
 ) -> Option<f32> {
+    let (seg, centre, half, tin, tout) = cell_segment(cube, origin, dir, depth, cell)?;
+    L::hit(leaf, centre, half, seg.a, seg.d, tin, tout).map(|t| seg.world_t(t))
+}
+
+/// [`parent_hit`] at the inner node `node` (`tn`) at `depth` whose cell is
+/// `cell` (as for [`shape_hit`]), with world distances; `None` if the node
+/// has no shape of `L`'s.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn parent_shape_hit<L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    cube: &RootCube,
+    origin: Vec3,
+    dir: Vec3,
+    tn: &Descriptor,
+    node: u32,
+    depth: u32,
+    cell: ([f32; 3], f32, usize),
+) -> Option<ParentHit> {
+    let (seg, centre, half, _, _) = cell_segment(cube, origin, dir, depth, cell)?;
+    let shape = L::parent(store, node, tn, centre, half)?;
+    let resident = store.children_resident(tn.first_child);
+    Some(match parent_hit::<L>(&shape, tn, node, resident, centre, half, seg.a, seg.d, seg.inv) {
+        ParentHit::Hit(node, t) => ParentHit::Hit(node, seg.world_t(t)),
+        other => other,
+    })
+}
+
+/// The scalar traversal's segment, and the node at `depth` whose cell is
+/// `cell` ([`shape_hit`]): its centre and half edge in voxel space and the
+/// segment clipped to it.
+#[inline(always)]
+fn cell_segment(
+    cube: &RootCube,
+    origin: Vec3,
+    dir: Vec3,
+    depth: u32,
+    (pos, s, octant): ([f32; 3], f32, usize),
+) -> Option<(Segment, [f32; 3], f32, f32, f32)> {
     let seg = Segment::new(cube, origin, dir)?;
     let half = half_of(depth);
     let mut centre = [0.0f32; 3];
@@ -343,7 +396,7 @@ fn shape_hit<L: LeafShape>(
     if tin > tout {
         tout = tin;
     }
-    L::hit(leaf, centre, half, seg.a, seg.d, tin, tout).map(|t| seg.world_t(t))
+    Some((seg, centre, half, tin, tout))
 }
 
 impl Traversal for Esvo {

@@ -38,8 +38,8 @@
 //! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
 //! segment and the leaf's cell from its own frame.
 
-use crate::geom::oct_decode_l1;
-use crate::octree::Descriptor;
+use crate::geom::{oct_decode_l1, ParentSlab, PARENT_SLAB_STEPS};
+use crate::octree::{Descriptor, NodeStore};
 
 /// The shapes `--leaf` can name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -86,6 +86,8 @@ pub trait LeafShape: Send + Sync + 'static {
     const NAME: &'static str;
     /// The cube: traversals record t_in without calling [`LeafShape::hit`].
     const IS_CUBE: bool = false;
+    /// Whether [`LeafShape::parent`] can give inner nodes a shape.
+    const PARENTS: bool = false;
     /// What the test needs of one leaf, decoded once per leaf visit (a packet
     /// tests its rays against it lane by lane).
     type Prepared: Copy;
@@ -96,6 +98,20 @@ pub trait LeafShape: Send + Sync + 'static {
     /// prepared leaf's shape, as a parameter in [`tin`, `tout`]; `None` if it
     /// misses.
     fn test(leaf: &Self::Prepared, a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32>;
+    /// The shape of the inner node `tn` (index `node`, centre `centre`, half
+    /// edge `half`) where the traversal would descend into its children, if
+    /// it has one of this kind: [`Plane`]'s parent slabs. Other shapes have
+    /// none, and their traversals compile the call away.
+    #[inline(always)]
+    fn parent<S: NodeStore + ?Sized>(
+        _store: &S,
+        _node: u32,
+        _tn: &Descriptor,
+        _centre: [f32; 3],
+        _half: f32,
+    ) -> Option<Self::Prepared> {
+        None
+    }
     /// [`LeafShape::prepare`] and [`LeafShape::test`] at once.
     #[inline(always)]
     fn hit(
@@ -133,10 +149,15 @@ pub(crate) fn half_of(depth: u32) -> f32 {
 
 pub use crate::geom::{Slab, FLAG_SLAB, SLAB_BYTES, SLAB_STEPS};
 
-/// The slab a leaf descriptor holds, if any.
+/// The slab a leaf descriptor holds, if any (an inner node's flag says it
+/// has a parent slab instead, [`LeafShape::parent`]).
 #[inline(always)]
 pub fn slab_of(leaf: &Descriptor) -> Option<Slab> {
-    Slab::from_bits(leaf.first_child, leaf.flags)
+    if leaf.is_leaf() {
+        Slab::from_bits(leaf.first_child, leaf.flags)
+    } else {
+        None
+    }
 }
 
 /// How far (voxel space) the slab test widens a slab for the rounding of
@@ -153,6 +174,7 @@ pub struct PreparedSlab(Option<([f32; 3], [f32; 3], f32, f32)>);
 
 impl LeafShape for Plane {
     const NAME: &'static str = "plane";
+    const PARENTS: bool = true;
     type Prepared = PreparedSlab;
     #[inline(always)]
     fn prepare(leaf: &Descriptor, c: [f32; 3], half: f32) -> PreparedSlab {
@@ -161,6 +183,24 @@ impl LeafShape for Plane {
             let unit = half * (1.0 / SLAB_STEPS);
             (n, c, slab.lo as f32 * unit - SLAB_SLACK, slab.hi as f32 * unit + SLAB_SLACK)
         }))
+    }
+    #[inline(always)]
+    fn parent<S: NodeStore + ?Sized>(
+        store: &S,
+        node: u32,
+        tn: &Descriptor,
+        c: [f32; 3],
+        half: f32,
+    ) -> Option<PreparedSlab> {
+        // The flag first: the spare byte is in the attributes, another read.
+        if tn.flags & FLAG_SLAB == 0 {
+            return None;
+        }
+        let p = ParentSlab::from_bits(tn.flags, store.attributes(node).spare)?;
+        let n = oct_decode_l1(tn.normal).to_array();
+        let unit = half * (1.0 / PARENT_SLAB_STEPS);
+        let (lo, hi) = (p.lo as f32, (p.lo as i16 + p.thick as i16) as f32);
+        Some(PreparedSlab(Some((n, c, lo * unit - SLAB_SLACK, hi * unit + SLAB_SLACK))))
     }
     #[inline]
     fn test(leaf: &PreparedSlab, a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32> {
@@ -190,6 +230,81 @@ impl LeafShape for Plane {
         let t = tin + (tout - tin) * f;
         Some(if t > tout { tout } else { t })
     }
+}
+
+/// What a ray does at an inner node that has a shape ([`LeafShape::parent`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParentHit {
+    /// It misses the shape: nothing in the node's cube is hit, so its
+    /// children are passed over.
+    Miss,
+    /// It hits the shape at this segment parameter, in the cell of the
+    /// child `node` (the node itself where its children are not resident),
+    /// whose colour and normal shade it.
+    Hit(u32, f32),
+    /// It meets the shape in the cell of a child the node does not have: it
+    /// walks the node's children instead, as without the shape, so that a
+    /// parent slab never shows where no leaf is.
+    Descend,
+}
+
+/// The ray's segment a + t·d (`inv` its direction's reciprocals) at the
+/// inner node `tn` (centre planes `centre`, half edge `half`, children
+/// resident or not) whose shape is `shape`. Every traversal decides with
+/// this, from the same segment bits: the node's part of the segment is
+/// clipped from its faces here ([`cell_span`]), not taken from the
+/// traversal, whose t_in is the segment's start where that lies inside the
+/// node (the beam pass's start distances), so that where a ray starts never
+/// changes where it meets a parent slab.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn parent_hit<L: LeafShape>(
+    shape: &L::Prepared,
+    tn: &Descriptor,
+    node: u32,
+    resident: bool,
+    centre: [f32; 3],
+    half: f32,
+    a: [f32; 3],
+    d: [f32; 3],
+    inv: [f32; 3],
+) -> ParentHit {
+    let (tin, tout) = cell_span(a, d, inv, centre, half);
+    let Some(t) = L::test(shape, a, d, tin, tout) else {
+        return ParentHit::Miss;
+    };
+    // The child cell of the hit point: a set index bit is the lower half.
+    let p = [a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]];
+    let slot =
+        ((p[0] < centre[0]) as usize) << 2 | ((p[1] < centre[1]) as usize) << 1 | (p[2] < centre[2]) as usize;
+    if !tn.has_child(slot) {
+        ParentHit::Descend
+    } else if resident {
+        ParentHit::Hit(tn.child(slot), t)
+    } else {
+        ParentHit::Hit(node, t)
+    }
+}
+
+/// The segment a + t·d, t ∈ [0, 1], clipped to the cube of centre `centre`
+/// and half edge `half`: the slab intersection over the axes the segment
+/// moves along (ESVO takes a leaf's part of the segment so too), t_out no
+/// less than t_in where rounding puts the segment just outside.
+#[inline(always)]
+pub fn cell_span(a: [f32; 3], d: [f32; 3], inv: [f32; 3], centre: [f32; 3], half: f32) -> (f32, f32) {
+    let (mut tin, mut tout) = (0.0f32, 1.0f32);
+    for k in 0..3 {
+        if d[k] != 0.0 {
+            let ta = (centre[k] - half - a[k]) * inv[k];
+            let tb = (centre[k] + half - a[k]) * inv[k];
+            tin = tin.max(ta.min(tb));
+            tout = tout.min(ta.max(tb));
+        }
+    }
+    if tin > tout {
+        tout = tin;
+    }
+    (tin, tout)
 }
 
 /// The sphere's radius in half edges (see the module doc): √2.
@@ -367,6 +482,79 @@ mod tests {
         }
     }
 
+    /// Parent slabs as the voxelizer makes them (from the leaves' slabs, on
+    /// random trees with slabs of the hard kinds), on random rays and the
+    /// hard cases: every traversal's hit lies no earlier than the first leaf
+    /// cube and no later than the first leaf slab the ray meets, and it
+    /// misses only where no leaf slab is met.
+    #[test]
+    fn parent_slab_hits_lie_between_the_leaf_cubes_and_the_leaf_slabs() {
+        let mut rng = Rng(25);
+        let (mut parents, mut hits) = (0, 0);
+        for i in 0..24 {
+            let levels = 2 + (i % 4) as u32;
+            let root = random_root(&mut rng);
+            let t = slab_tree(&mut rng, root, levels);
+            let t = with_parent_slabs(&mut rng, t, true);
+            parents += (t.nodes.iter().zip(&t.attrs))
+                .filter(|(d, a)| {
+                    !d.is_leaf() && crate::geom::ParentSlab::from_bits(d.flags, a.spare).is_some()
+                })
+                .count();
+            let reference = ShapedReference::new(&t);
+            let mut rays = random_rays(&mut rng, &root, 1000);
+            rays.extend(hard_rays(&mut rng, &root, levels, 1000));
+            for &(o, d) in &rays {
+                for (name, h) in [
+                    ("scalar", trace_one_shaped::<Scalar, Plane, _>(&t, o, d, t.levels)),
+                    ("esvo", trace_one_shaped::<Esvo, Plane, _>(&t, o, d, t.levels)),
+                ] {
+                    hits += h.is_hit() as usize;
+                    assert!(
+                        reference.accepts_with_parents(o, d, h),
+                        "tree {i}, {levels} levels, {name}: ray {o} {d} gave {h:?}; first leaf cube {}, first leaf slab {}",
+                        reference.first(RefShape::Cube, o.as_dvec3(), d.as_dvec3(), 0.0),
+                        reference.first(RefShape::Plane, o.as_dvec3(), d.as_dvec3(), 0.0),
+                    );
+                }
+                let rays8 = RayPacket::new(o, [d; 8], 1);
+                assert_same_shaped::<Packet, Plane>(&t, &rays8, t.levels);
+                assert_same_shaped::<PacketFast, Plane>(&t, &rays8, t.levels);
+            }
+        }
+        assert!(parents > 20 && hits > 1000, "{parents} parent slabs, {hits} hits");
+    }
+
+    /// A flat patch of eight leaves, each with the same plane, gets a
+    /// parent slab that holds their slabs and is as thin as a step allows;
+    /// bent patches and leaves without slabs get none.
+    #[test]
+    fn flat_groups_of_leaves_get_parent_slabs_and_bent_ones_none() {
+        use crate::geom::{ParentSlab, PARENT_SLAB_STEPS};
+        use crate::octree::parent_slab_of;
+        let n = Vec3::new(0.3, -0.2, 1.0).normalize();
+        let code = oct_encode(n);
+        let m = crate::geom::oct_decode_l1(code);
+        // The plane n·x = 0.1 (parent half edges) through the parent; each
+        // leaf's slab is that plane relative to its own centre, in its steps.
+        let leaves = |k: f32| {
+            (0..8usize).map(move |slot| {
+                let side = |bit: usize| if slot & bit != 0 { -0.5 } else { 0.5 };
+                let c = Vec3::new(side(4), side(2), side(1));
+                let bend = if slot == 0 { k } else { 0.0 };
+                let s = ((0.1 - m.dot(c) + bend) / 0.5 * SLAB_STEPS).round() as i16;
+                (slot, code, [s - 1, s + 1])
+            })
+        };
+        let p = parent_slab_of(leaves(0.0), code).expect("a flat patch has a parent slab");
+        let (lo, hi) = (p.lo as f32 / PARENT_SLAB_STEPS, (p.lo as f32 + p.thick as f32) / PARENT_SLAB_STEPS);
+        assert!(lo <= 0.1 && hi >= 0.1 && hi - lo <= 3.0 / PARENT_SLAB_STEPS, "{p:?}");
+        assert_eq!(ParentSlab::from_bits(p.bits().0, p.bits().1), Some(p));
+        assert_eq!(parent_slab_of(leaves(0.5), code), None, "one leaf's plane half a leaf off");
+        let cubes = (0..8usize).map(|slot| (slot, code, [1i16, 0]));
+        assert_eq!(parent_slab_of(cubes, code), None, "leaves without slabs");
+    }
+
     /// Packets with every shape: bit for bit the scalar traversal's, on
     /// trees with slabs of the hard kinds, partly resident trees and shallow
     /// leaves (mangled), with stop depths and level of detail, on both
@@ -379,6 +567,11 @@ mod tests {
             let root = random_root(&mut rng);
             let mut p = mangled_tree(&mut rng, root, levels);
             p.tree = with_random_slabs(&mut rng, p.tree);
+            // Parent slabs on half the trees, random ones on half of those.
+            if rng.below(2) == 0 {
+                let consistent = rng.below(2) == 0;
+                p.tree = with_parent_slabs(&mut rng, p.tree, consistent);
+            }
             for _ in 0..16 {
                 let rays = hard_packet(&mut rng, &root, levels);
                 let stop = if rng.below(4) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };

@@ -24,7 +24,7 @@
 //! [`super::packet_fast`] shares the set-up, the stack and this loop (for packets
 //! whose rays move both ways along an axis).
 
-use super::leaf::{half_of, LeafShape};
+use super::leaf::{half_of, parent_hit, LeafShape, ParentHit};
 use super::scalar::{lod_coef, push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
@@ -304,6 +304,46 @@ impl Segments {
     }
 }
 
+impl Segments {
+    /// The rays of `r` at the inner node `node` (`tn`, centre planes
+    /// `centre`) whose shape is `shape` ([`LeafShape::parent`]): those that
+    /// hit it, recorded, and those that walk its children
+    /// ([`ParentHit::Descend`]); [`parent_hit`] lane by lane, as
+    /// [`Segments::record_leaf`] tests leaves.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn record_parent<L: LeafShape>(
+        &self,
+        out: &mut [Hit; 8],
+        shape: &L::Prepared,
+        tn: &Descriptor,
+        node: u32,
+        resident: bool,
+        centre: [f32; 3],
+        half: f32,
+        mut r: u8,
+    ) -> (u8, u8) {
+        let (mut hit, mut descend) = (0u8, 0u8);
+        let (a, d, inv) = (&self.a, &self.d, &self.inv);
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let a = [lane(&a[0], k), lane(&a[1], k), lane(&a[2], k)];
+            let d = [lane(&d[0], k), lane(&d[1], k), lane(&d[2], k)];
+            let inv = [lane(&inv[0], k), lane(&inv[1], k), lane(&inv[2], k)];
+            match parent_hit::<L>(shape, tn, node, resident, centre, half, a, d, inv) {
+                ParentHit::Miss => {}
+                ParentHit::Hit(node, t) => {
+                    out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                    hit |= 1 << k;
+                }
+                ParentHit::Descend => descend |= 1 << k,
+            }
+        }
+        (hit, descend)
+    }
+}
+
 /// The eight rays' level-of-detail lines ([`Segment::with_lod`](super::scalar::Segment::with_lod)),
 /// apart from [`Segments`] so that the loops without level of detail keep
 /// their data as before (with the lines in `Segments` they took 1 % more
@@ -387,6 +427,18 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
             }
         }
         let resident = store.children_resident(tn.first_child);
+        if let Some(shape) = L::parent(store, node, &tn, planes, half_of(depth)) {
+            let (hit, descend) =
+                seg.record_parent::<L>(&mut out, &shape, &tn, node, resident, planes, half_of(depth), r);
+            s ^= hit;
+            if s == 0 {
+                break;
+            }
+            r = descend;
+            if r == 0 {
+                continue;
+            }
+        }
         let [px, py, pz] = planes.map(f32x8::splat);
         let (pin_x, pin_y, pin_z) = (ax + tin * dx, ay + tin * dy, az + tin * dz);
         let (pout_x, pout_y, pout_z) = (ax + tout * dx, ay + tout * dy, az + tout * dz);

@@ -27,7 +27,7 @@
 //! level of detail stops it) are not pushed: they are taken front to back in
 //! their parent's visit, in the order the stack would pop them.
 
-use super::leaf::LeafShape;
+use super::leaf::{half_of, LeafShape};
 use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
     Segments, Stack, PACKET_STACK,
@@ -180,9 +180,21 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
                 return;
             }
         }
+        let resident = store.children_resident(tn.first_child);
+        if let Some(shape) = L::parent(store, node, &tn, e.planes, half_of(depth)) {
+            let (hit, descend) =
+                seg.record_parent::<L>(out, &shape, &tn, node, resident, e.planes, half_of(depth), r);
+            s ^= hit;
+            if s == 0 {
+                return;
+            }
+            r = descend;
+            if r == 0 {
+                continue;
+            }
+        }
         let (halves, touched) = child_halves(seg, &e, r, flip);
         let present = flip_bits(tn.child_mask, flip);
-        let resident = store.children_resident(tn.first_child);
         let mut order = touched & present;
         // Where every ray stops at the node's children, by the stop depth or
         // by its level of detail (at the node's t_in already, so at each

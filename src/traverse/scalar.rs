@@ -32,7 +32,7 @@
 //! A point on a splitting plane belongs to the child above it (the sign of +0 is
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
-use super::leaf::{half_of, LeafShape};
+use super::leaf::{half_of, parent_hit, LeafShape, ParentHit};
 use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
@@ -404,6 +404,14 @@ fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counte
             path[depth as usize] = offset_planes(path[up], half_edge(up as u32), (depth_slot & 7) as usize);
         }
         let pl = path[depth as usize];
+        if let Some(shape) = L::parent(store, node, &tn, pl, half_of(depth)) {
+            let resident = store.children_resident(tn.first_child);
+            match parent_hit::<L>(&shape, &tn, node, resident, pl, half_of(depth), seg.a, seg.d, seg.inv) {
+                ParentHit::Miss => continue,
+                ParentHit::Hit(node, t) => return Hit { node, t: seg.world_t(t) },
+                ParentHit::Descend => {}
+            }
+        }
         let (a, d, inv) = (seg.a, seg.d, seg.inv);
         // p_in, p_out and their sign masks against the centre planes.
         let pin = [a[0] + tin * d[0], a[1] + tin * d[1], a[2] + tin * d[2]];

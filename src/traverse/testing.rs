@@ -542,6 +542,46 @@ pub fn with_random_slabs(rng: &mut Rng, mut t: Octree) -> Octree {
     t
 }
 
+/// `t` with parent slabs ([`crate::geom::ParentSlab`]) on the parents of
+/// leaves: with `consistent`, the voxelizer's, computed from the leaves'
+/// slabs (where they are thin enough); otherwise random ones on half of the
+/// parents, of the hard kinds (through the centre, thinner than a step, at
+/// the cube's faces, as thick as the cube), whatever the leaves hold.
+pub fn with_parent_slabs(rng: &mut Rng, mut t: Octree, consistent: bool) -> Octree {
+    use crate::geom::ParentSlab;
+    use crate::octree::parent_slab_of;
+    for i in 0..t.nodes.len() {
+        let d = t.nodes[i];
+        let kids: Vec<(usize, u32)> = (0..8).filter(|&s| d.has_child(s)).map(|s| (s, d.child(s))).collect();
+        if d.is_leaf() || kids.iter().any(|&(_, c)| !t.nodes[c as usize].is_leaf()) {
+            continue;
+        }
+        let p = if consistent {
+            let leaves = kids.iter().map(|&(slot, c)| {
+                let leaf = &t.nodes[c as usize];
+                let slab = super::leaf::slab_of(leaf).map_or([1, 0], |s| [s.lo, s.hi]);
+                (slot, leaf.normal, slab)
+            });
+            parent_slab_of(leaves, d.normal)
+        } else if rng.below(2) == 0 {
+            let lo = rng.below(255) as i32 - 127;
+            let thick = match rng.below(4) {
+                0 => 0,
+                1 => 1,
+                2 => rng.below(40) as i32,
+                _ => 127 - lo.max(0),
+            };
+            Some(ParentSlab { lo: lo as i8, thick: thick.clamp(0, 127 - lo.max(0)) as u8 })
+        } else {
+            None
+        };
+        let (flags, spare) = p.map_or((0, 0), ParentSlab::bits);
+        t.nodes[i].flags = flags;
+        t.attrs[i].spare = spare;
+    }
+    t
+}
+
 /// `T` and the scalar traversal agree lane for lane, bit for bit, with leaf
 /// shape `L`, and every lane visits as many nodes as its scalar ray.
 pub fn assert_same_shaped<T: Traversal, L: super::LeafShape>(
@@ -582,6 +622,8 @@ pub struct ShapedReference {
 pub enum RefShape {
     Plane,
     Sphere,
+    /// The leaves' cubes.
+    Cube,
 }
 
 impl ShapedReference {
@@ -648,6 +690,7 @@ impl ShapedReference {
                         }
                     }
                 }
+                RefShape::Cube => {}
                 RefShape::Sphere => {
                     let r = half * SPHERE_RADIUS as f64 + g;
                     let q = o - c;
@@ -681,5 +724,23 @@ impl ShapedReference {
         }
         let t = hit.t as f64;
         early.is_finite() && t >= early - tol && t <= late + tol
+    }
+
+    /// Whether `hit` is a right answer for plane leaves on a tree whose
+    /// parents of leaves may have parent slabs that hold their leaves'
+    /// slabs: no earlier than the first leaf cube, no later than the first
+    /// leaf slab (a parent slab is met no later than the slabs it holds),
+    /// and a miss only where no leaf slab is met.
+    pub fn accepts_with_parents(&self, o: Vec3, d: Vec3, hit: Hit) -> bool {
+        let (od, dd) = (o.as_dvec3(), d.as_dvec3());
+        let scale = self.root.size as f64 + (o - self.root.center()).length() as f64;
+        let g = 2e-6 * scale;
+        let tol = tolerance(&self.root, o, d);
+        let (cube, late) = (self.first(RefShape::Cube, od, dd, g), self.first(RefShape::Plane, od, dd, -g));
+        if !hit.is_hit() {
+            return late.is_infinite();
+        }
+        let t = hit.t as f64;
+        cube.is_finite() && t >= cube - tol && (late.is_infinite() || t <= late + tol)
     }
 }
