@@ -427,7 +427,9 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
             }
         }
         let resident = store.children_resident(tn.first_child);
-        if let Some(shape) = L::parent(store, node, &tn, planes, half_of(depth)) {
+        if let Some(shape) =
+            if L::PARENTS { L::parent(store, node, &tn, planes, half_of(depth)) } else { None }
+        {
             let (hit, descend) =
                 seg.record_parent::<L>(&mut out, &shape, &tn, node, resident, planes, half_of(depth), r);
             s ^= hit;

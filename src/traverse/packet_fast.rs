@@ -180,8 +180,10 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
                 return;
             }
         }
-        let resident = store.children_resident(tn.first_child);
-        if let Some(shape) = L::parent(store, node, &tn, e.planes, half_of(depth)) {
+        if let Some(shape) =
+            if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
+        {
+            let resident = store.children_resident(tn.first_child);
             let (hit, descend) =
                 seg.record_parent::<L>(out, &shape, &tn, node, resident, e.planes, half_of(depth), r);
             s ^= hit;
@@ -195,6 +197,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         }
         let (halves, touched) = child_halves(seg, &e, r, flip);
         let present = flip_bits(tn.child_mask, flip);
+        let resident = store.children_resident(tn.first_child);
         let mut order = touched & present;
         // Where every ray stops at the node's children, by the stop depth or
         // by its level of detail (at the node's t_in already, so at each

@@ -404,7 +404,7 @@ fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counte
             path[depth as usize] = offset_planes(path[up], half_edge(up as u32), (depth_slot & 7) as usize);
         }
         let pl = path[depth as usize];
-        if let Some(shape) = L::parent(store, node, &tn, pl, half_of(depth)) {
+        if let Some(shape) = if L::PARENTS { L::parent(store, node, &tn, pl, half_of(depth)) } else { None } {
             let resident = store.children_resident(tn.first_child);
             match parent_hit::<L>(&shape, &tn, node, resident, pl, half_of(depth), seg.a, seg.d, seg.inv) {
                 ParentHit::Miss => continue,
