@@ -32,7 +32,7 @@
 //! subtraction is exact in [1, 2], instead of the fused plane·c − bias with its
 //! cancellation.
 
-use super::leaf::{half_of, parent_hit, LeafShape, ParentHit, FLAG_SLAB};
+use super::leaf::{cell_span, half_of, parent_hit, LeafShape, ParentHit, FLAG_SLAB};
 use super::scalar::Segment;
 use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::RootCube;
@@ -359,7 +359,8 @@ fn parent_shape_hit<L: LeafShape, S: NodeStore + ?Sized>(
     let (seg, centre, half, _, _) = cell_segment(cube, origin, dir, depth, cell)?;
     let shape = L::parent(store, node, tn, centre, half)?;
     let resident = store.children_resident(tn.first_child);
-    Some(match parent_hit::<L>(&shape, tn, node, resident, centre, half, seg.a, seg.d, seg.inv) {
+    let span = cell_span(seg.a, seg.d, seg.inv, centre, half);
+    Some(match parent_hit::<L>(&shape, tn, node, resident, centre, seg.a, seg.d, span) {
         ParentHit::Hit(node, t) => ParentHit::Hit(node, seg.world_t(t)),
         other => other,
     })

@@ -38,6 +38,7 @@
 //! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
 //! segment and the leaf's cell from its own frame.
 
+use super::simd::f32x8;
 use crate::geom::{oct_decode_l1, ParentSlab, PARENT_SLAB_STEPS};
 use crate::octree::{Descriptor, NodeStore};
 
@@ -248,14 +249,14 @@ pub enum ParentHit {
     Descend,
 }
 
-/// The ray's segment a + t·d (`inv` its direction's reciprocals) at the
-/// inner node `tn` (centre planes `centre`, half edge `half`, children
-/// resident or not) whose shape is `shape`. Every traversal decides with
-/// this, from the same segment bits: the node's part of the segment is
-/// clipped from its faces here ([`cell_span`]), not taken from the
-/// traversal, whose t_in is the segment's start where that lies inside the
-/// node (the beam pass's start distances), so that where a ray starts never
-/// changes where it meets a parent slab.
+/// The ray's segment a + t·d at the inner node `tn` (centre planes
+/// `centre`, children resident or not) whose shape is `shape`, over the
+/// node's part of the segment `span`. Every traversal decides with this,
+/// from the same segment bits and the span [`cell_span`] clips from the
+/// node's faces, not the traversal's [t_in, t_out]: its t_in is the
+/// segment's start where that lies inside the node (the beam pass's start
+/// distances), and where a ray starts must not change where it meets a
+/// parent slab.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn parent_hit<L: LeafShape>(
@@ -264,12 +265,10 @@ pub fn parent_hit<L: LeafShape>(
     node: u32,
     resident: bool,
     centre: [f32; 3],
-    half: f32,
     a: [f32; 3],
     d: [f32; 3],
-    inv: [f32; 3],
+    (tin, tout): (f32, f32),
 ) -> ParentHit {
-    let (tin, tout) = cell_span(a, d, inv, centre, half);
     let Some(t) = L::test(shape, a, d, tin, tout) else {
         return ParentHit::Miss;
     };
@@ -288,8 +287,9 @@ pub fn parent_hit<L: LeafShape>(
 
 /// The segment a + t·d, t ∈ [0, 1], clipped to the cube of centre `centre`
 /// and half edge `half`: the slab intersection over the axes the segment
-/// moves along (ESVO takes a leaf's part of the segment so too), t_out no
-/// less than t_in where rounding puts the segment just outside.
+/// moves along, t_out no less than t_in where rounding puts the segment
+/// just outside. In compares rather than `f32::min`/`max`, so that
+/// [`cell_span8`] is the same lane by lane, zeros' signs included.
 #[inline(always)]
 pub fn cell_span(a: [f32; 3], d: [f32; 3], inv: [f32; 3], centre: [f32; 3], half: f32) -> (f32, f32) {
     let (mut tin, mut tout) = (0.0f32, 1.0f32);
@@ -297,14 +297,43 @@ pub fn cell_span(a: [f32; 3], d: [f32; 3], inv: [f32; 3], centre: [f32; 3], half
         if d[k] != 0.0 {
             let ta = (centre[k] - half - a[k]) * inv[k];
             let tb = (centre[k] + half - a[k]) * inv[k];
-            tin = tin.max(ta.min(tb));
-            tout = tout.min(ta.max(tb));
+            let (near, far) = if tb < ta { (tb, ta) } else { (ta, tb) };
+            if near > tin {
+                tin = near;
+            }
+            if far < tout {
+                tout = far;
+            }
         }
     }
     if tin > tout {
         tout = tin;
     }
     (tin, tout)
+}
+
+/// [`cell_span`] of eight segments at once.
+#[inline(always)]
+pub fn cell_span8(
+    a: &[f32x8; 3],
+    d: &[f32x8; 3],
+    inv: &[f32x8; 3],
+    centre: [f32; 3],
+    half: f32,
+) -> (f32x8, f32x8) {
+    let (mut tin, mut tout) = (f32x8::ZERO, f32x8::ONE);
+    let h = f32x8::splat(half);
+    for k in 0..3 {
+        let c = f32x8::splat(centre[k]);
+        let ta = (c - h - a[k]) * inv[k];
+        let tb = (c + h - a[k]) * inv[k];
+        let swap = tb.simd_lt(ta);
+        let (near, far) = (swap.select(tb, ta), swap.select(ta, tb));
+        let moving = d[k].simd_ne(f32x8::ZERO);
+        tin = (moving & near.simd_gt(tin)).select(near, tin);
+        tout = (moving & far.simd_lt(tout)).select(far, tout);
+    }
+    (tin, tin.simd_gt(tout).select(tin, tout))
 }
 
 /// The sphere's radius in half edges (see the module doc): √2.

@@ -24,7 +24,7 @@
 //! [`super::packet_fast`] shares the set-up, the stack and this loop (for packets
 //! whose rays move both ways along an axis).
 
-use super::leaf::{half_of, parent_hit, LeafShape, ParentHit};
+use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
 use super::scalar::{lod_coef, push_back_to_front, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
@@ -321,17 +321,27 @@ impl Segments {
         resident: bool,
         centre: [f32; 3],
         half: f32,
+        tin: f32x8,
+        tout: f32x8,
         mut r: u8,
     ) -> (u8, u8) {
         let (mut hit, mut descend) = (0u8, 0u8);
-        let (a, d, inv) = (&self.a, &self.d, &self.inv);
+        // Where a ray starts inside the node (the beam pass's start
+        // distances), its t_in from the node's faces instead.
+        let started = r & bits(tin.simd_eq(self.start));
+        let tin = if started != 0 {
+            mask_of(started).select(cell_span8(&self.a, &self.d, &self.inv, centre, half).0, tin)
+        } else {
+            tin
+        };
+        let (ti, to) = (lanes(tin), lanes(tout));
+        let (a, d) = (&self.a, &self.d);
         while r != 0 {
             let k = r.trailing_zeros() as usize;
             r &= r - 1;
             let a = [lane(&a[0], k), lane(&a[1], k), lane(&a[2], k)];
             let d = [lane(&d[0], k), lane(&d[1], k), lane(&d[2], k)];
-            let inv = [lane(&inv[0], k), lane(&inv[1], k), lane(&inv[2], k)];
-            match parent_hit::<L>(shape, tn, node, resident, centre, half, a, d, inv) {
+            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (ti[k], to[k])) {
                 ParentHit::Miss => {}
                 ParentHit::Hit(node, t) => {
                     out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
@@ -430,8 +440,18 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
         if let Some(shape) =
             if L::PARENTS { L::parent(store, node, &tn, planes, half_of(depth)) } else { None }
         {
-            let (hit, descend) =
-                seg.record_parent::<L>(&mut out, &shape, &tn, node, resident, planes, half_of(depth), r);
+            let (hit, descend) = seg.record_parent::<L>(
+                &mut out,
+                &shape,
+                &tn,
+                node,
+                resident,
+                planes,
+                half_of(depth),
+                tin,
+                tout,
+                r,
+            );
             s ^= hit;
             if s == 0 {
                 break;

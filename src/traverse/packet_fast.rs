@@ -184,8 +184,18 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
             if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
         {
             let resident = store.children_resident(tn.first_child);
-            let (hit, descend) =
-                seg.record_parent::<L>(out, &shape, &tn, node, resident, e.planes, half_of(depth), r);
+            let (hit, descend) = seg.record_parent::<L>(
+                out,
+                &shape,
+                &tn,
+                node,
+                resident,
+                e.planes,
+                half_of(depth),
+                tin,
+                e.tout,
+                r,
+            );
             s ^= hit;
             if s == 0 {
                 return;

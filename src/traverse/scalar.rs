@@ -32,7 +32,7 @@
 //! A point on a splitting plane belongs to the child above it (the sign of +0 is
 //! clear), so cells are half-open [lo, hi) and rays in a plane see the cells above it.
 
-use super::leaf::{half_of, parent_hit, LeafShape, ParentHit};
+use super::leaf::{cell_span, half_of, parent_hit, LeafShape, ParentHit};
 use super::{clip_root, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::{half_edge, offset_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
@@ -406,7 +406,14 @@ fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counte
         let pl = path[depth as usize];
         if let Some(shape) = if L::PARENTS { L::parent(store, node, &tn, pl, half_of(depth)) } else { None } {
             let resident = store.children_resident(tn.first_child);
-            match parent_hit::<L>(&shape, &tn, node, resident, pl, half_of(depth), seg.a, seg.d, seg.inv) {
+            // Where the ray starts inside the node (the beam pass's start
+            // distances), from the node's faces instead.
+            let span = if tin == start {
+                (cell_span(seg.a, seg.d, seg.inv, pl, half_of(depth)).0, tout)
+            } else {
+                (tin, tout)
+            };
+            match parent_hit::<L>(&shape, &tn, node, resident, pl, seg.a, seg.d, span) {
                 ParentHit::Miss => continue,
                 ParentHit::Hit(node, t) => return Hit { node, t: seg.world_t(t) },
                 ParentHit::Descend => {}
