@@ -4,8 +4,7 @@
 
 use super::{BuildNode, Descriptor, Octree};
 use crate::geom::{
-    child_cell, oct_decode_l1, oct_encode, ParentSlab, RootCube, PARENT_SLAB_MAX, PARENT_SLAB_STEPS,
-    SLAB_STEPS,
+    child_cell, oct_decode_l1, ParentSlab, RootCube, PARENT_SLAB_MAX, PARENT_SLAB_STEPS, SLAB_STEPS,
 };
 use crate::mesh::Mesh;
 use crate::voxelize::{self, Options, Voxel, VoxelizeError};
@@ -47,14 +46,14 @@ pub fn parent_level(below: &[(u64, BuildNode)]) -> Vec<(u64, BuildNode)> {
             i += 1;
         }
         let (color, normal) = average(&group);
+        let mut node = BuildNode::new(color, mask, normal, BuildNode::NO_SLAB);
         // Only the leaves' parents: children are all leaves or none are.
-        let slab = if group[0].child_mask == 0 {
-            parent_slab(mask, &group, normal)
-                .map_or(BuildNode::NO_SLAB, |p| [p.lo as i16, p.lo as i16 + p.thick as i16])
-        } else {
-            BuildNode::NO_SLAB
-        };
-        level.push((parent, BuildNode { color, child_mask: mask, normal, slab }));
+        if group[0].child_mask == 0 {
+            if let Some(p) = parent_slab(mask, &group, node.code) {
+                node.slab = [p.lo as i16, p.lo as i16 + p.thick as i16];
+            }
+        }
+        level.push((parent, node));
     }
     level
 }
@@ -67,11 +66,10 @@ pub fn parent_level(below: &[(u64, BuildNode)]) -> Vec<(u64, BuildNode)> {
 /// inside the slab or a crossing of a cube edge with one of its planes. In
 /// units of the parent's half edge (one leaf edge), centred on the parent, so
 /// the result holds at every depth. `children`: the leaves of `mask`, in slot
-/// order.
-pub fn parent_slab(mask: u8, children: &[BuildNode], normal: [f32; 3]) -> Option<ParentSlab> {
+/// order; `normal` the parent's normal code.
+pub fn parent_slab(mask: u8, children: &[BuildNode], normal: u16) -> Option<ParentSlab> {
     let slots = (0..8).filter(|&slot| mask & (1 << slot) != 0);
-    let leaves = slots.zip(children).map(|(slot, c)| (slot, oct_encode(Vec3::from(c.normal)), c.slab));
-    parent_slab_of(leaves, oct_encode(Vec3::from(normal)))
+    parent_slab_of(slots.zip(children).map(|(slot, c)| (slot, c.code, c.slab)), normal)
 }
 
 /// [`parent_slab`] from the stored leaves (slot, normal code, slab [lo, hi],

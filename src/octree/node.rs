@@ -108,6 +108,10 @@ pub struct BuildNode {
     /// A leaf's slab bounds [lo, hi] ([`crate::traverse::leaf::Slab`]), or
     /// an inner node's [`ParentSlab`] as [lo, lo + thick]; lo > hi for none.
     pub slab: [i16; 2],
+    /// `normal`'s stored code ([`oct_encode`], whose precise search is too
+    /// dear to repeat: the parent slabs need every leaf's).
+    pub code: u16,
+    pub pad: u16,
 }
 
 impl BuildNode {
@@ -117,13 +121,18 @@ impl BuildNode {
     /// A leaf from its voxel.
     pub fn leaf(color: [u8; 3], normal: [f32; 3], slab: Option<Slab>) -> BuildNode {
         let slab = slab.map_or(Self::NO_SLAB, |s| [s.lo, s.hi]);
-        BuildNode { color, child_mask: 0, normal, slab }
+        BuildNode::new(color, 0, normal, slab)
+    }
+
+    /// A node with its normal's code.
+    pub fn new(color: [u8; 3], child_mask: u8, normal: [f32; 3], slab: [i16; 2]) -> BuildNode {
+        BuildNode { color, child_mask, normal, slab, code: oct_encode(Vec3::from(normal)), pad: 0 }
     }
 
     /// The stored node, children not yet placed (an inner node's `first_child`
     /// zero; a leaf's holds its slab).
     pub fn quantise(&self) -> (Descriptor, Attributes) {
-        let normal = oct_encode(Vec3::from(self.normal));
+        let normal = self.code;
         let [lo, hi] = self.slab;
         let leaf = self.child_mask == 0;
         let (first_child, flags) =
@@ -185,7 +194,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<Descriptor>(), 8);
         assert_eq!(std::mem::size_of::<Attributes>(), 4);
         assert_eq!(NODE_BYTES, 12);
-        assert_eq!(std::mem::size_of::<BuildNode>(), 20);
+        assert_eq!(std::mem::size_of::<BuildNode>(), 24);
     }
 
     #[test]

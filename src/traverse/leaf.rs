@@ -24,6 +24,19 @@
 //!   is the plane to 1/32768 of the leaf. A leaf without a slab (no triangle
 //!   area inside it, a slab as thick as the cube, a file written before
 //!   shapes, or a node at the stop depth) is a cube.
+//!
+//!   A parent of leaves whose leaves' slabs all lie within a slab at most
+//!   [`crate::geom::PARENT_SLAB_MAX`] leaf edges thick along its own normal
+//!   holds that slab too ([`crate::geom::ParentSlab`], from the voxelizer):
+//!   where a ray would walk its leaves, the parent slab is tested instead
+//!   ([`LeafShape::parent`], [`parent_hit`]). A ray that misses it misses
+//!   every leaf's slab in the node and passes the node over; one that meets
+//!   it in the cell of a leaf hits there, as that leaf; one that meets it in
+//!   the cell of a missing child walks the leaves. The hit is no later than
+//!   the leaves' slabs would give and no earlier than their cubes, so a
+//!   closed surface stays closed. In a conservative shell a ray crosses about
+//!   two leaves before it meets the slab holding the surface, each a visit
+//!   and a descriptor read; a flat patch of eight leaves is met in one test.
 //! * [`Sphere`]: the thesis's future-work idea (section 6.1.2) for a less
 //!   blocky look: the ball of radius [`SPHERE_RADIUS`] × half the edge around
 //!   the leaf's centre, within the cube. √2 (half the face diagonal) is the
