@@ -164,8 +164,8 @@ pub const PARENT_SLAB_STEPS: f32 = 127.0;
 
 /// The thickest parent slab the voxelizer keeps, in leaf edges, along the
 /// parent's normal. Thinner slabs are hit more exactly, thicker ones cover
-/// more parents (the framed dragon at 10 levels: 0.3 keeps 90 % of the
-/// parents of leaves; README, "Leaf shapes").
+/// more parents (the dragon at 10 levels: 0.3 gives 651,797 of its 670,942
+/// parents of leaves one; README, "Leaf shapes").
 pub const PARENT_SLAB_MAX: f64 = 0.3;
 
 /// A plane leaf's parent's slab: where all of its children's slabs lie

@@ -765,6 +765,32 @@ mod tests {
                     assert_same_shaped::<PacketFast, Plane>(&t, &rays8, levels);
                 }
                 assert!(hits > rays.len() / 8, "{what}: only {hits} hits");
+                // The same sheet with the voxelizer's parent slabs on the
+                // leaves' parents: hits between the leaf cubes and the slabs.
+                let tp = with_parent_slabs(&mut rng, t.clone(), true);
+                let parents = (tp.nodes.iter().zip(&tp.attrs))
+                    .filter(|(d, a)| {
+                        !d.is_leaf() && crate::geom::ParentSlab::from_bits(d.flags, a.spare).is_some()
+                    })
+                    .count();
+                assert!(parents > 0, "{what}: no parent slab");
+                let mut hits = 0;
+                for &(o, d) in &rays {
+                    for h in [
+                        trace_one_shaped::<Scalar, Plane, _>(&tp, o, d, levels),
+                        trace_one_shaped::<Esvo, Plane, _>(&tp, o, d, levels),
+                    ] {
+                        hits += h.is_hit() as usize;
+                        assert!(
+                            reference.accepts_with_parents(o, d, h),
+                            "{what}, parent slabs: {o} {d} gave {h:?}"
+                        );
+                    }
+                    let rays8 = RayPacket::new(o, [d; 8], 1);
+                    assert_same_shaped::<Packet, Plane>(&tp, &rays8, levels);
+                    assert_same_shaped::<PacketFast, Plane>(&tp, &rays8, levels);
+                }
+                assert!(hits > rays.len() / 8, "{what}, parent slabs: only {hits} hits");
             }
         }
     }
