@@ -326,6 +326,9 @@ impl Segments {
         mut r: u8,
     ) -> (u8, u8) {
         let (mut hit, mut descend) = (0u8, 0u8);
+        // The lane loop is `record_leaf`'s again: one helper taking a closure
+        // for both cost plane leaves 10 % more instructions (218.2 M against
+        // 198.9 M in `trace_from`, the callgrind frame of the README).
         // Where a ray starts inside the node (the beam pass's start
         // distances), its t_in from the node's faces instead.
         let started = r & bits(tin.simd_eq(self.start));
