@@ -620,10 +620,13 @@ fn closed_meshes_with_plane_leaves_are_never_leaked_through() {
     let mut f = move || (next() >> 40) as f32 / (1u64 << 24) as f32;
     let levels = 6;
     let mut total = 0;
-    let mut planes = 0usize;
+    let (mut planes, mut parents) = (0usize, 0usize);
     for (name, m, inside) in closed_shapes(levels) {
         let t = Octree::from_mesh(&m, &opts(levels, Method::Conservative)).unwrap();
         planes += t.nodes.iter().filter(|d| d.is_leaf() && d.flags != 0).count();
+        // Parents of leaves with parent slabs (the voxelizer's, from the
+        // leaves' slabs: a flat inner node's flag).
+        parents += t.nodes.iter().filter(|d| !d.is_leaf() && d.flags != 0).count();
         let root = t.root;
         let leaf = root.size / (1u32 << levels) as f32;
         let o = root.min
@@ -680,4 +683,5 @@ fn closed_meshes_with_plane_leaves_are_never_leaked_through() {
     }
     assert_eq!(total, 90_000);
     assert!(planes > 1000, "only {planes} plane leaves");
+    assert!(parents > 100, "only {parents} parent slabs");
 }
