@@ -8,6 +8,7 @@ use std::sync::OnceLock;
 use svocast::octree::NodeStore;
 use svocast::render::{model_bounds, shade, trace_frame, Camera, Frame, Shading, Targets, View};
 use svocast::store::{file, Loader, SvoError};
+use svocast::traverse::leaf::Leaf;
 use svocast::traverse::Algo;
 
 /// Frame size: enough rays to reach every level of a small tree, few enough
@@ -53,9 +54,14 @@ pub fn render<S: NodeStore + Sync + ?Sized>(store: &S, slots: u64, stop: u32) {
     let mut pixels = Vec::new();
     for cam in cameras(store) {
         for &algo in Algo::ALL {
-            trace_frame(algo, store, &cam, stop, Targets { depth: true, cost: true, ..Targets::default() }, &mut frame);
-            if let Some(bad) = frame.index.iter().find(|&&i| i != u32::MAX && i as u64 >= slots) {
-                panic!("{}: a hit on node {bad} of {slots}", algo.name());
+            // Cube leaves, and plane leaves: a damaged file's slabs and
+            // parent slabs are read and tested as they stand.
+            for leaf in [Leaf::Cube, Leaf::Plane] {
+                let targets = Targets { depth: true, cost: true, leaf, ..Targets::default() };
+                trace_frame(algo, store, &cam, stop, targets, &mut frame);
+                if let Some(bad) = frame.index.iter().find(|&&i| i != u32::MAX && i as u64 >= slots) {
+                    panic!("{} ({} leaves): a hit on node {bad} of {slots}", algo.name(), leaf.name());
+                }
             }
         }
         trace_frame(Algo::Scalar, store, &cam, stop, Targets { depth: true, cost: true, ..Targets::default() }, &mut frame);
