@@ -265,11 +265,11 @@ pub enum ParentHit {
 /// The ray's segment a + t·d at the inner node `tn` (centre planes
 /// `centre`, children resident or not) whose shape is `shape`, over the
 /// node's part of the segment `span`. Every traversal decides with this,
-/// from the same segment bits and the span [`cell_span`] clips from the
-/// node's faces, not the traversal's [t_in, t_out]: its t_in is the
-/// segment's start where that lies inside the node (the beam pass's start
-/// distances), and where a ray starts must not change where it meets a
-/// parent slab.
+/// from the same segment bits. The span is the traversal's [t_in, t_out] of
+/// the node, but where a ray starts inside the node (the beam pass's start
+/// distances: its t_in is then its start) t_in comes from the node's faces
+/// ([`cell_span`]), so that where a ray starts never changes where it meets
+/// a parent slab; `esvo`, which keeps no such span, clips it from the faces.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn parent_hit<L: LeafShape>(
