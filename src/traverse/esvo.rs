@@ -356,11 +356,10 @@ fn parent_shape_hit<L: LeafShape, S: NodeStore + ?Sized>(
     depth: u32,
     cell: ([f32; 3], f32, usize),
 ) -> Option<ParentHit> {
-    let (seg, centre, half, _, _) = cell_segment(cube, origin, dir, depth, cell)?;
+    let (seg, centre, half, tin, tout) = cell_segment(cube, origin, dir, depth, cell)?;
     let shape = L::parent(store, node, tn, centre, half)?;
     let resident = store.children_resident(tn.first_child);
-    let span = cell_span(seg.a, seg.d, seg.inv, centre, half);
-    Some(match parent_hit::<L>(&shape, tn, node, resident, centre, seg.a, seg.d, span) {
+    Some(match parent_hit::<L>(&shape, tn, node, resident, centre, seg.a, seg.d, (tin, tout)) {
         ParentHit::Hit(node, t) => ParentHit::Hit(node, seg.world_t(t)),
         other => other,
     })
@@ -379,24 +378,15 @@ fn cell_segment(
 ) -> Option<(Segment, [f32; 3], f32, f32, f32)> {
     let seg = Segment::new(cube, origin, dir)?;
     let half = half_of(depth);
-    let mut centre = [0.0f32; 3];
-    let (mut tin, mut tout) = (0.0f32, 1.0f32);
-    for k in 0..3 {
-        // The mirrored frame's centre, unmirrored, to voxel space (2u − 3).
+    // The mirrored frame's centre, unmirrored, to voxel space (2u − 3).
+    let centre: [f32; 3] = std::array::from_fn(|k| {
         let m = pos[k] + 0.5 * s;
         let u = if octant & (4 >> k) != 0 { 3.0 - m } else { m };
-        centre[k] = 2.0 * u - 3.0;
-        if seg.d[k] != 0.0 {
-            let ta = (centre[k] - half - seg.a[k]) * seg.inv[k];
-            let tb = (centre[k] + half - seg.a[k]) * seg.inv[k];
-            tin = tin.max(ta.min(tb));
-            tout = tout.min(ta.max(tb));
-        }
-    }
-    // ESVO found the cell where rounding may put the segment just outside it.
-    if tin > tout {
-        tout = tin;
-    }
+        2.0 * u - 3.0
+    });
+    // ESVO found the cell where rounding may put the segment just outside
+    // it: `cell_span` gives t_out no less than t_in.
+    let (tin, tout) = cell_span(seg.a, seg.d, seg.inv, centre, half);
     Some((seg, centre, half, tin, tout))
 }
 
