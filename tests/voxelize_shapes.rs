@@ -625,8 +625,8 @@ fn closed_meshes_with_plane_leaves_are_never_leaked_through() {
         let t = Octree::from_mesh(&m, &opts(levels, Method::Conservative)).unwrap();
         planes += t.nodes.iter().filter(|d| d.is_leaf() && d.flags != 0).count();
         // Parents of leaves with parent slabs (the voxelizer's, from the
-        // leaves' slabs: a flat inner node's flag).
-        parents += t.nodes.iter().filter(|d| !d.is_leaf() && d.flags != 0).count();
+        // leaves' slabs).
+        parents += t.parent_slab_count() as usize;
         let root = t.root;
         let leaf = root.size / (1u32 << levels) as f32;
         let o = root.min

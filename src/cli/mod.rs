@@ -18,7 +18,6 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use svocast::geom::ParentSlab;
 use svocast::mesh::Mesh;
 use svocast::octree::{Octree, NODE_BYTES};
 use svocast::render::framing::BOUNDS_DEPTH;
@@ -533,9 +532,7 @@ fn info_cmd(a: InfoArgs) -> Result<()> {
     let plane_leaves = tree.nodes.iter().filter(|d| slab_of(d).is_some()).count() as u64;
     let leaf_shape_bytes = plane_leaves * SLAB_BYTES;
     // Their parents' slabs use an inner node's free flag and attribute bytes.
-    let parent_slabs = (tree.nodes.iter().zip(&tree.attrs))
-        .filter(|(d, a)| !d.is_leaf() && ParentSlab::from_bits(d.flags, a.spare).is_some())
-        .count() as u64;
+    let parent_slabs = tree.parent_slab_count();
     if a.json {
         let j = serde_json::json!({
             "file": a.file, "version": header.version, "levels": tree.levels,

@@ -46,6 +46,13 @@ impl Octree {
     pub fn runtime_bytes(&self) -> u64 {
         self.slots() as u64 * NODE_BYTES
     }
+
+    /// Inner nodes holding a parent slab ([`crate::geom::ParentSlab`]).
+    pub fn parent_slab_count(&self) -> u64 {
+        (self.nodes.iter().zip(&self.attrs))
+            .filter(|(d, a)| !d.is_leaf() && crate::geom::ParentSlab::from_bits(d.flags, a.spare).is_some())
+            .count() as u64
+    }
 }
 
 impl NodeStore for Octree {

@@ -538,11 +538,7 @@ mod tests {
             let root = random_root(&mut rng);
             let t = slab_tree(&mut rng, root, levels);
             let t = with_parent_slabs(&mut rng, t, true);
-            parents += (t.nodes.iter().zip(&t.attrs))
-                .filter(|(d, a)| {
-                    !d.is_leaf() && crate::geom::ParentSlab::from_bits(d.flags, a.spare).is_some()
-                })
-                .count();
+            parents += t.parent_slab_count() as usize;
             let reference = ShapedReference::new(&t);
             let mut rays = random_rays(&mut rng, &root, 1000);
             rays.extend(hard_rays(&mut rng, &root, levels, 1000));
@@ -768,11 +764,7 @@ mod tests {
                 // The same sheet with the voxelizer's parent slabs on the
                 // leaves' parents: hits between the leaf cubes and the slabs.
                 let tp = with_parent_slabs(&mut rng, t.clone(), true);
-                let parents = (tp.nodes.iter().zip(&tp.attrs))
-                    .filter(|(d, a)| {
-                        !d.is_leaf() && crate::geom::ParentSlab::from_bits(d.flags, a.spare).is_some()
-                    })
-                    .count();
+                let parents = tp.parent_slab_count() as usize;
                 assert!(parents > 0, "{what}: no parent slab");
                 let mut hits = 0;
                 for &(o, d) in &rays {
