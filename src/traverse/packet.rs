@@ -302,9 +302,7 @@ impl Segments {
         }
         hit
     }
-}
 
-impl Segments {
     /// The rays of `r` at the inner node `node` (`tn`, centre planes
     /// `centre`) whose shape is `shape` ([`LeafShape::parent`]): those that
     /// hit it, recorded, and those that walk its children

@@ -183,6 +183,9 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         if let Some(shape) =
             if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
         {
+            // Looked up here and again below rather than once above: hoisted,
+            // it changed the cube loop's register allocation (1.4 % more
+            // instructions for cubes, which never come here).
             let resident = store.children_resident(tn.first_child);
             let (hit, descend) = seg.record_parent::<L>(
                 out,
