@@ -685,3 +685,28 @@ fn a_scenes_mesh_settings_with_an_svo_model_are_reported_not_applied() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("s.toml") && err.contains("keeps its own"), "{err}");
 }
+
+/// `render --stats --json` counts visits by depth, and they add up to its
+/// totals; `scalar` and `packet-fast` visit a ray's nodes at the same depths
+/// (the packet visits each node once for the rays in it), so their per-depth
+/// ray visits are equal.
+#[test]
+fn stats_count_visits_by_depth_the_same_for_scalar_and_packets() {
+    let d = tmp();
+    let rows = |algo: &str| {
+        let png = d.path().join(format!("{algo}.png"));
+        let args =
+            ["render", "-o", s(&png), "--width", "96", "--height", "64", "--algo", algo, "--stats", "--json"];
+        let j = json_last(&ok(&svocast(&args)));
+        let rows: Vec<serde_json::Value> = serde_json::from_value(j["visits_by_depth"].clone()).unwrap();
+        assert!(rows.len() > 3, "{algo}: a few depths visited: {j}");
+        assert_eq!(rows[0]["depth"], 0, "{algo}: the root first: {j}");
+        let lanes: u64 = rows.iter().map(|r| r["active_lanes"].as_u64().unwrap()).sum();
+        let per_ray = j["node_visits_per_ray"].as_f64().unwrap();
+        assert!((lanes as f64 / (96.0 * 64.0) - per_ray).abs() < 1e-9, "{algo}: {lanes} against {per_ray}");
+        rows.iter().map(|r| (r["depth"].clone(), r["active_lanes"].as_u64().unwrap())).collect::<Vec<_>>()
+    };
+    let scalar = rows("scalar");
+    assert_eq!(scalar, rows("packet-fast"));
+    assert_eq!(scalar, rows("packet"));
+}

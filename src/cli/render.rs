@@ -22,7 +22,7 @@ use svocast::scene::effects::{
 };
 use svocast::scene::{Light, Scene};
 use svocast::store::Loader;
-use svocast::traverse::{Algo, Leaf};
+use svocast::traverse::{Algo, DepthCount, Leaf};
 use svocast::util::{plural, stats};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -411,6 +411,16 @@ fn render<S: NodeStore>(
         let line: Vec<String> =
             traversal_stats(&frame, a.width, a.height).iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
         eprintln!("traversal stats: {}", line.join(", "));
+        let rows: Vec<String> = depth_rows(&frame)
+            .iter()
+            .map(|(d, c)| {
+                let share = 100.0 * c.visits as f64 / frame.lanes.visits.max(1) as f64;
+                let lanes = c.active_lanes as f64 / c.visits as f64;
+                let d = d.map_or("stand-in".to_string(), |d| d.to_string());
+                format!("{d} {} ({share:.1} %, {lanes:.2} lanes)", c.visits)
+            })
+            .collect();
+        eprintln!("visits by depth: {}", rows.join(", "));
     }
     if passes.len() > 2 {
         let line: Vec<String> = passes
@@ -451,6 +461,13 @@ fn render<S: NodeStore>(
             for (k, v) in traversal_stats(&frame, a.width, a.height) {
                 j[k] = serde_json::json!(v);
             }
+            j["visits_by_depth"] = depth_rows(&frame)
+                .iter()
+                .map(|(d, c)| {
+                    let depth = d.map_or(serde_json::json!("stand-in"), |d| serde_json::json!(d));
+                    serde_json::json!({"depth": depth, "visits": c.visits, "active_lanes": c.active_lanes})
+                })
+                .collect();
         }
         j["passes"] =
             passes.iter().map(|p| serde_json::json!({"name": p.name, "ms": p.ms, "rays": p.rays})).collect();
@@ -535,6 +552,17 @@ fn traversal_stats(frame: &Frame, width: u32, height: u32) -> [(&'static str, f6
         ("splits_per_packet", l.splits as f64 / packets),
         ("node_visits_per_ray", l.active_lanes as f64 / (width as f64 * height as f64)),
     ]
+}
+
+/// The depths a frame's traversal visited, with their counts (`None` for
+/// stand-ins of non-resident children).
+fn depth_rows(frame: &Frame) -> Vec<(Option<usize>, DepthCount)> {
+    let rows = &frame.lanes.per_depth;
+    rows.iter()
+        .enumerate()
+        .filter(|(_, c)| c.visits > 0)
+        .map(|(d, c)| ((d + 1 < rows.len()).then_some(d), *c))
+        .collect()
 }
 
 /// Writes the PNG and whichever render targets were asked for.

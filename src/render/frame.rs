@@ -238,9 +238,7 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
             }
         })
         .reduce(LaneCounters::default, |mut a, b| {
-            a.visits += b.visits;
-            a.active_lanes += b.active_lanes;
-            a.splits += b.splits;
+            a.add(&b);
             a
         });
     frame.lanes = lanes;
@@ -254,8 +252,8 @@ struct PixelCounters<'a, C: Counters> {
 }
 impl<C: Counters> Counters for PixelCounters<'_, C> {
     #[inline(always)]
-    fn visit(&mut self, lanes: u8) {
-        self.inner.visit(lanes);
+    fn visit(&mut self, depth: u32, lanes: u8) {
+        self.inner.visit(depth, lanes);
         if self.on {
             for (k, c) in self.lanes.iter_mut().enumerate() {
                 *c += ((lanes >> k) & 1) as u32;

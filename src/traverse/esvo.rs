@@ -163,7 +163,7 @@ fn trace<const BOUNDED: bool, const LOD: bool, L: LeafShape, S: NodeStore + ?Siz
         return Hit::MISS;
     };
     let world = |s: f32| (s0 + s) * cube.size;
-    counters.visit(1);
+    counters.visit(0, 1);
     if stop_depth == 0 {
         return bound(Hit { node: 0, t: world(0.0) });
     }
@@ -229,7 +229,7 @@ fn trace<const BOUNDED: bool, const LOD: bool, L: LeafShape, S: NodeStore + ?Siz
                     return bound(Hit { node: parent, t: world(t_min) });
                 }
                 let child = pd.child(slot);
-                counters.visit(1);
+                counters.visit(S_MAX - scale, 1);
                 let at_stop = S_MAX - scale >= stop_depth || (LOD && scale_exp2 <= lod_bias + lod * t_min);
                 if at_stop && L::IS_CUBE {
                     return bound(Hit { node: child, t: world(t_min) });

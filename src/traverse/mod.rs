@@ -103,8 +103,9 @@ impl SecondaryPacket {
 /// Per-ray work counters, for the traversal-cost view and lane statistics.
 /// The no-op [`NoCounters`] compiles away, so uncounted renders pay nothing.
 pub trait Counters {
-    /// A node was popped and processed for the rays in `lanes`.
-    fn visit(&mut self, lanes: u8);
+    /// A node at `depth` (the root's is 0; a stand-in's [`STAND_IN`](scalar::STAND_IN))
+    /// was popped and processed for the rays in `lanes`.
+    fn visit(&mut self, depth: u32, lanes: u8);
     /// A packet split into another sub-packet while regrouping.
     fn split(&mut self) {}
 }
@@ -113,7 +114,7 @@ pub trait Counters {
 pub struct NoCounters;
 impl Counters for NoCounters {
     #[inline(always)]
-    fn visit(&mut self, _lanes: u8) {}
+    fn visit(&mut self, _depth: u32, _lanes: u8) {}
 }
 
 /// Node visits per lane and packet-level totals.
@@ -125,15 +126,50 @@ pub struct LaneCounters {
     /// Sum over visits of the number of active lanes.
     pub active_lanes: u64,
     pub splits: u64,
+    /// Per depth (the last entry: stand-ins), visits and their active lanes:
+    /// where in the tree a packet traversal's visits go and how many of its
+    /// lanes each keeps busy there (README, "Where a visit's work goes").
+    pub per_depth: [DepthCount; DEPTH_ROWS],
 }
+
+/// Rows of [`LaneCounters::per_depth`]: every depth an octree can have, and
+/// one for stand-ins.
+pub const DEPTH_ROWS: usize = crate::util::morton::MAX_LEVELS as usize + 2;
+
+/// Visits at one depth and the active lanes they had.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DepthCount {
+    pub visits: u64,
+    pub active_lanes: u64,
+}
+
+impl LaneCounters {
+    /// Adds `other`'s counts to these (per-tile counters into a frame's).
+    pub fn add(&mut self, other: &LaneCounters) {
+        for (a, b) in self.per_lane.iter_mut().zip(&other.per_lane) {
+            *a += b;
+        }
+        self.visits += other.visits;
+        self.active_lanes += other.active_lanes;
+        self.splits += other.splits;
+        for (a, b) in self.per_depth.iter_mut().zip(&other.per_depth) {
+            a.visits += b.visits;
+            a.active_lanes += b.active_lanes;
+        }
+    }
+}
+
 impl Counters for LaneCounters {
     #[inline]
-    fn visit(&mut self, lanes: u8) {
+    fn visit(&mut self, depth: u32, lanes: u8) {
         self.visits += 1;
         self.active_lanes += lanes.count_ones() as u64;
         for (k, c) in self.per_lane.iter_mut().enumerate() {
             *c += ((lanes >> k) & 1) as u32;
         }
+        let row = &mut self.per_depth[(depth as usize).min(DEPTH_ROWS - 1)];
+        row.visits += 1;
+        row.active_lanes += lanes.count_ones() as u64;
     }
     fn split(&mut self) {
         self.splits += 1;
@@ -358,8 +394,8 @@ pub(crate) struct LaneOf<'a, C: Counters> {
 
 impl<C: Counters> Counters for LaneOf<'_, C> {
     #[inline(always)]
-    fn visit(&mut self, _lanes: u8) {
-        self.inner.visit(self.lane);
+    fn visit(&mut self, depth: u32, _lanes: u8) {
+        self.inner.visit(depth, self.lane);
     }
 }
 
@@ -476,4 +512,31 @@ mod lod_tests {
             }
         }
     }
+}
+
+#[cfg(test)]
+mod counter_tests {
+    use super::*;
+
+    #[test]
+    fn visits_are_counted_by_depth_and_stand_ins_apart_and_add_up() {
+        let mut a = LaneCounters::default();
+        a.visit(0, 0xff);
+        a.visit(3, 0b101);
+        a.visit(scalar::STAND_IN, 0b1);
+        let mut b = LaneCounters::default();
+        b.visit(3, 0b10);
+        b.visit(crate::util::morton::MAX_LEVELS, 0b11);
+        a.add(&b);
+        let rows = a.per_depth;
+        assert_eq!(rows[0], DepthCount { visits: 1, active_lanes: 8 });
+        assert_eq!(rows[3], DepthCount { visits: 2, active_lanes: 3 });
+        assert_eq!(rows[MAX_DEPTH_ROW], DepthCount { visits: 1, active_lanes: 2 });
+        assert_eq!(rows[DEPTH_ROWS - 1], DepthCount { visits: 1, active_lanes: 1 });
+        assert_eq!((a.visits, a.active_lanes), (5, 14));
+        assert_eq!(rows.iter().map(|r| r.visits).sum::<u64>(), a.visits);
+        assert_eq!(a.per_lane, [4, 3, 2, 1, 1, 1, 1, 1]);
+    }
+
+    const MAX_DEPTH_ROW: usize = crate::util::morton::MAX_LEVELS as usize;
 }

@@ -158,7 +158,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
         if r == 0 {
             continue;
         }
-        counters.visit(r);
+        counters.visit(depth, r);
         // As in the literal loop: at the stop depth, or where every ray finds
         // the node no larger than its pixel, it counts as a leaf unread.
         let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
@@ -368,8 +368,8 @@ fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         if m == 0 {
             continue;
         }
-        counters.visit(m);
         let child = e.child(tn, resident, c, tin, tout, m);
+        counters.visit(child.depth, m);
         // A shape needs the child's descriptor; cubes never read it.
         let (read, leaf) = match at {
             Some(at) => (true, store.sibling(at, child.node - tn.first_child)),

@@ -371,8 +371,8 @@ fn trace_segment<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counte
     while sp > 0 {
         sp -= 1;
         let Entry { node, depth_slot, tin, tout } = stack[sp];
-        counters.visit(1);
         let depth = if depth_slot == STAND_IN { STAND_IN } else { depth_slot >> 3 };
+        counters.visit(depth, 1);
         // At the stop depth (a stand-in's is past every one) or a node no
         // larger than the pixel the node is not read: it counts as a leaf.
         let descend = depth < stop_depth && !(LOD && seg.lod_stops(depth, tin));

@@ -265,7 +265,7 @@ pub fn assert_matches_reference<T: Traversal, S: NodeStore + ?Sized>(
 }
 
 /// `T` and the scalar traversal agree lane for lane, bit for bit, and every
-/// lane visits as many nodes as its scalar ray (its own pops, nothing skipped).
+/// lane visits as many nodes, at each depth, as its scalar ray (its own pops, nothing skipped).
 pub fn assert_same<T: Traversal>(t: &(impl NodeStore + ?Sized), rays: &RayPacket, stop: u32) {
     let mut cs = LaneCounters::default();
     let mut cp = LaneCounters::default();
@@ -293,6 +293,9 @@ fn assert_lanes_same(
         );
     }
     assert_eq!(cs.per_lane, cp.per_lane, "{name}: per-lane visits differ for {rays:?}");
+    // And at the same depths: a ray's visits are counted where they happen.
+    let by_depth = |c: &LaneCounters| c.per_depth.map(|d| d.active_lanes);
+    assert_eq!(by_depth(cs), by_depth(cp), "{name}: visits by depth differ for {rays:?}");
 }
 
 /// [`assert_same`] for secondary rays: per-lane origins and ends.
