@@ -289,6 +289,20 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         } else {
             0.0
         };
+        if T::SIXTEEN && !C::COUNTS {
+            trace_block16::<T, L, S>(
+                store,
+                camera,
+                (stop_depth, lod),
+                near,
+                y0,
+                block_x,
+                block_x1,
+                index,
+                depth,
+            );
+            continue;
+        }
         for by in (0..rows).step_by(2) {
             for bx in (block_x..block_x1).step_by(4) {
                 let mut rays =
@@ -318,6 +332,54 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
                         if !cost.is_empty() {
                             cost[p] = pc.lanes[k as usize];
                         }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The primary rays of one beam block (columns `block_x..block_x1` of the
+/// tile at row `y0`) in 4×4 packets, each starting at `near`: the frame loop
+/// of a [`Traversal::SIXTEEN`] traversal where nothing is counted. The rays
+/// of each 4×2 half are the eight-ray loop's, so the hits are the same.
+#[allow(clippy::too_many_arguments)]
+fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    camera: &Camera,
+    (stop_depth, lod): (u32, f32),
+    near: f32,
+    y0: u32,
+    block_x: u32,
+    block_x1: u32,
+    index: &mut [u32],
+    depth: &mut [f32],
+) {
+    let w = camera.width;
+    let rows = (index.len() as u32) / w;
+    let half = |bx: u32, by: u32| {
+        let mut rays =
+            RayPacket { origin: camera.eye, dirs: camera.ray_dirs_4x2(bx, y0 + by), valid: 0, lod };
+        for k in 0..8u32 {
+            let (x, y) = (bx + (k & 3), by + (k >> 2));
+            if x < w && y < rows {
+                rays.valid |= 1 << k;
+            } else {
+                rays.dirs[k as usize] = glam::Vec3::Z;
+            }
+        }
+        rays
+    };
+    for by in (0..rows).step_by(4) {
+        for bx in (block_x..block_x1).step_by(4) {
+            let hits = T::trace16::<L, S>(store, &half(bx, by), &half(bx, by + 2), near, stop_depth);
+            for k in 0..16u32 {
+                let (x, y) = (bx + (k & 3), by + (k >> 2));
+                if x < w && y < rows {
+                    let p = (y * w + x) as usize;
+                    index[p] = hits[k as usize].node;
+                    if !depth.is_empty() {
+                        depth[p] = hits[k as usize].t;
                     }
                 }
             }

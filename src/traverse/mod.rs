@@ -30,8 +30,11 @@ pub mod esvo;
 pub mod leaf;
 pub mod packet;
 pub mod packet_fast;
+pub mod packet_fast16;
+
 pub mod reference;
 pub mod scalar;
+mod shared_order;
 mod simd;
 #[cfg(test)]
 pub(crate) mod testing;
@@ -103,11 +106,14 @@ impl SecondaryPacket {
 /// Per-ray work counters, for the traversal-cost view and lane statistics.
 /// The no-op [`NoCounters`] compiles away, so uncounted renders pay nothing.
 pub trait Counters {
-    /// A node at `depth` (the root's is 0; a stand-in's [`STAND_IN`](scalar::STAND_IN))
+    /// A node at `depth` (the root's is 0; a stand-in's `u32::MAX`)
     /// was popped and processed for the rays in `lanes`.
     fn visit(&mut self, depth: u32, lanes: u8);
     /// A packet split into another sub-packet while regrouping.
     fn split(&mut self) {}
+    /// Whether anything is counted: where nothing is, the frame loop may
+    /// take a traversal's [`Traversal::trace16`] (which counts nothing).
+    const COUNTS: bool = true;
 }
 
 /// Counts nothing.
@@ -115,6 +121,7 @@ pub struct NoCounters;
 impl Counters for NoCounters {
     #[inline(always)]
     fn visit(&mut self, _depth: u32, _lanes: u8) {}
+    const COUNTS: bool = false;
 }
 
 /// Node visits per lane and packet-level totals.
@@ -270,6 +277,42 @@ pub trait Traversal: Sync {
         let hits = Self::trace_secondary(store, rays, stop_depth, counters);
         hits.iter().enumerate().fold(0u8, |m, (k, h)| m | ((h.is_hit() as u8) << k))
     }
+
+    /// Whether [`Traversal::trace16`] is a kernel of its own, which the frame
+    /// loop then casts primary rays with in 4×4 blocks where nothing is
+    /// counted: `packet-fast` in builds with AVX-512, where sixteen lanes
+    /// cost what eight do ([`packet_fast16`]).
+    const SIXTEEN: bool = false;
+
+    /// Sixteen primary rays, a 4×4 pixel block as its two 4×2 halves `top`
+    /// (lanes 0–7) and `bottom` (8–15), sharing one origin and level of
+    /// detail, each starting at `near` as [`Traversal::trace_from`] does
+    /// (at most 0: from the root's entry, as [`Traversal::trace_shaped`]).
+    /// The hits are, half for half, those of [`Traversal::trace_from`].
+    #[inline]
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+        store: &S,
+        top: &RayPacket,
+        bottom: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+    ) -> [Hit; 16] {
+        trace_halves::<Self, L, S>(store, top, bottom, near, stop_depth)
+    }
+}
+
+/// [`Traversal::trace16`] as two eight-ray packets.
+pub(crate) fn trace_halves<T: Traversal + ?Sized, L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    top: &RayPacket,
+    bottom: &RayPacket,
+    near: f32,
+    stop_depth: u32,
+) -> [Hit; 16] {
+    let mut out = [Hit::MISS; 16];
+    out[..8].copy_from_slice(&T::trace_from::<L, S, _>(store, top, near, stop_depth, &mut NoCounters));
+    out[8..].copy_from_slice(&T::trace_from::<L, S, _>(store, bottom, near, stop_depth, &mut NoCounters));
+    out
 }
 
 /// The traversals `--algo` can name.

@@ -32,9 +32,9 @@ use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
     Segments, Stack, PACKET_STACK,
 };
-use super::scalar::{push_back_to_front, sort_bits};
-use super::simd::{bits, f32x8, lanes, vmax, vmin};
-use super::{Counters, Hit, RayPacket, SecondaryPacket, Traversal};
+use super::shared_order::{flip_bits, scalar_lists};
+use super::simd::{bits, f32x8, vmax, vmin};
+use super::{trace_halves, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
 
 /// The packet traversal with one shared child order.
@@ -80,6 +80,19 @@ impl Traversal for PacketFast {
         counters: &mut C,
     ) -> [Hit; 8] {
         trace_packet_secondary::<Self, S, C>(store, rays, stop_depth, counters)
+    }
+
+    const SIXTEEN: bool = cfg!(target_feature = "avx512f");
+
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+        store: &S,
+        top: &RayPacket,
+        bottom: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+    ) -> [Hit; 16] {
+        super::packet_fast16::trace16::<L, S>(store, top, bottom, near, stop_depth)
+            .unwrap_or_else(|| trace_halves::<Self, L, S>(store, top, bottom, near, stop_depth))
     }
 }
 
@@ -438,74 +451,14 @@ fn nonzero_bytes(v: u64) -> u8 {
     ((high >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
 }
 
-/// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`: one load from a
-/// 2 KB table rather than three conditional shuffles per node visit.
-#[inline(always)]
-fn flip_bits(mask: u8, flip: usize) -> u8 {
-    static TABLE: [[u8; 256]; 8] = {
-        let mut t = [[0u8; 256]; 8];
-        let mut flip = 0;
-        while flip < 8 {
-            let mut mask = 0;
-            while mask < 256 {
-                let mut c = 0;
-                while c < 8 {
-                    if mask & (1 << c) != 0 {
-                        t[flip][mask] |= 1 << (c ^ flip);
-                    }
-                    c += 1;
-                }
-                mask += 1;
-            }
-            flip += 1;
-        }
-        t
-    };
-    TABLE[flip & 7][mask as usize]
-}
-
-/// For the tied rays, the scalar's child list (A, A ⊕ P_first, B ⊕ P_last, B by
-/// crossings), with its sort-bit tie rule; returns per child, by flipped index
-/// (child c in byte c ⊕ `flip`), the mask of rays that may enter it (all
-/// untied rays, and the tied rays that list it).
-#[cold]
-#[inline(never)]
-fn scalar_lists(tied: u8, cross: [u8; 3], lin: [u8; 3], t: [f32x8; 3], flip: usize) -> [u8; 8] {
-    let (c, l) = (cross, lin);
-    let t = t.map(lanes);
-    #[cfg(test)]
-    tests::TIED.with(|n| n.set(n.get() + tied.count_ones() as u64));
-    let mut keep = [!tied; 8];
-    let mut q = tied;
-    while q != 0 {
-        let k = q.trailing_zeros() as usize;
-        q &= q - 1;
-        let bit = |m: [u8; 3]| -> usize { (0..3).map(|a| (((m[a] >> k) & 1) as usize) << (2 - a)).sum() };
-        let ma = bit(l);
-        let mb = ma ^ bit(c);
-        // Uncrossed planes sort last, as FLT_MAX.
-        let t = |axis: usize| if (c[axis] >> k) & 1 != 0 { t[axis][k] } else { f32::MAX };
-        let (tx, ty, tz) = (t(0), t(1), t(2));
-        let (tmin, tmax) = (tx.min(ty).min(tz), tx.max(ty).max(tz));
-        let (pfirst, plast) = sort_bits([tx, ty, tz], tmin, tmax);
-        push_back_to_front(ma, mb, pfirst, plast, [(); 5], |child, (), ()| keep[child ^ flip] |= 1 << k);
-    }
-    keep
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geom::RootCube;
+    use crate::traverse::shared_order::TIED;
     use crate::traverse::testing::*;
     use glam::Vec3;
     use proptest::prelude::{any, proptest, ProptestConfig};
-    use std::cell::Cell;
-
-    thread_local! {
-        /// Tied rays seen by this thread, so a test can show it reached them.
-        pub(super) static TIED: Cell<u64> = const { Cell::new(0) };
-    }
 
     fn takes_shared_path(t: &(impl crate::octree::NodeStore + ?Sized), rays: &RayPacket) -> bool {
         shared_order(&Segments::new(t, rays)).is_some()
@@ -590,19 +543,6 @@ mod tests {
         for v in [0u64, u64::MAX, 0x8000_0000_0000_0000, 0x0000_0000_0000_0001, 0x0100_0080_0000_ff00] {
             let want = (0..8).fold(0u8, |m, c| m | ((((v >> (8 * c)) & 0xff) != 0) as u8) << c);
             assert_eq!(nonzero_bytes(v), want, "{v:#x}");
-        }
-    }
-
-    #[test]
-    fn flip_bits_moves_each_bit_to_its_mirrored_index() {
-        for flip in 0..8 {
-            for c in 0..8 {
-                assert_eq!(flip_bits(1 << c, flip), 1 << (c ^ flip), "flip {flip}, bit {c}");
-            }
-            for mask in 0..=255u8 {
-                let want = (0..8).filter(|c| mask & (1 << c) != 0).fold(0u8, |m, c| m | 1 << (c ^ flip));
-                assert_eq!(flip_bits(mask, flip), want);
-            }
         }
     }
 }

@@ -9,9 +9,11 @@ use crate::common;
 use glam::Vec3;
 use std::path::Path;
 use svocast::mesh::Mesh;
+use svocast::octree::NodeStore;
 use svocast::octree::Octree;
-use svocast::render::{trace_frame, Camera, Frame, Targets};
-use svocast::traverse::{Algo, Leaf};
+use svocast::render::{trace_frame, trace_frame_with, Camera, Frame, Targets};
+use svocast::traverse::packet_fast::PacketFast;
+use svocast::traverse::{Algo, Counters, Hit, Leaf, LeafShape, RayPacket, SecondaryPacket, Traversal};
 use svocast::voxelize::{Method, Options};
 
 fn tree(path: &Path, levels: u32) -> Octree {
@@ -191,5 +193,76 @@ fn full_dragon_images_match_scalar() {
     for &leaf in Leaf::ALL {
         assert_frames_equal(Algo::Packet, leaf, "full dragon 1024x768", &t, &framed);
         assert_frames_equal(Algo::PacketFast, leaf, "full dragon 1024x768", &t, &framed);
+    }
+}
+
+/// `packet-fast` with its sixteen-ray blocks forced on, whatever the build
+/// (the frame loop takes them only where AVX-512 makes them pay):
+/// everything else is `packet-fast`'s.
+struct Sixteen;
+
+impl Traversal for Sixteen {
+    const NAME: &'static str = "packet-fast in 4x4 blocks";
+    const SIXTEEN: bool = true;
+    fn trace_shaped<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        PacketFast::trace_shaped::<L, S, C>(store, rays, stop_depth, counters)
+    }
+    fn trace_from<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        PacketFast::trace_from::<L, S, C>(store, rays, near, stop_depth, counters)
+    }
+    fn trace_secondary<S: NodeStore + ?Sized, C: Counters>(
+        store: &S,
+        rays: &SecondaryPacket,
+        stop_depth: u32,
+        counters: &mut C,
+    ) -> [Hit; 8] {
+        PacketFast::trace_secondary::<S, C>(store, rays, stop_depth, counters)
+    }
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+        store: &S,
+        top: &RayPacket,
+        bottom: &RayPacket,
+        near: f32,
+        stop_depth: u32,
+    ) -> [Hit; 16] {
+        PacketFast::trace16::<L, S>(store, top, bottom, near, stop_depth)
+    }
+}
+
+/// Whole images in 4×4 blocks against the scalar traversal, byte for byte:
+/// every camera (the eye inside the root and at its centre too), leaf shape,
+/// level of detail, with and without the beam pass, at a size whose blocks
+/// and tiles do not fill the picture's right and bottom edges.
+#[test]
+fn sixteen_ray_blocks_match_scalar() {
+    let t = tree(&common::bunny(), 9);
+    for (i, cam) in cameras(&t, (150, 115)).iter().enumerate() {
+        for &leaf in Leaf::ALL {
+            for (lod, beam) in [(0.0, true), (0.0, false), (2.5, true)] {
+                for stop in [t.levels, t.levels - 3] {
+                    let targets = Targets { leaf, lod, beam, ..Targets::default() };
+                    let (mut want, mut got) = (Frame::default(), Frame::default());
+                    trace_frame(Algo::Scalar, &t, cam, stop, Targets { beam: false, ..targets }, &mut want);
+                    trace_frame_with::<Sixteen, _>(&t, cam, stop, targets, &mut got);
+                    assert!(want.hit_pixels() > 0, "camera {i}: nothing in view");
+                    let what =
+                        format!("camera {i}, {} leaves, lod {lod}, beam {beam}, stop {stop}", leaf.name());
+                    assert_eq!(want.index, got.index, "{what}");
+                    let bits = |f: &Frame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&want), bits(&got), "{what}");
+                }
+            }
+        }
     }
 }

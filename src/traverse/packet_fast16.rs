@@ -1,0 +1,677 @@
+//! `packet-fast` on sixteen rays, a 4×4 pixel block: the shared-order loop of
+//! [`packet_fast`](super::packet_fast) (thesis 2.2, appendix A.1.3–A.1.5, without
+//! regrouping) with `f32x16` vectors and `u16` lane bitfields, for the primary
+//! rays of builds with AVX-512 ([`PacketFast::SIXTEEN`](super::Traversal::SIXTEEN)).
+//!
+//! Why: on AVX-512 an `f32x16` operation is one instruction, as an `f32x8` one
+//! is, so a visit for sixteen rays costs about what a visit for eight does,
+//! while the two 4×2 halves of a block share the nodes near the root (packets
+//! stay whole down to depth 5; README, "Where a visit's work goes"). Without
+//! AVX-512, `wide` runs each `f32x16` operation as two or four narrower ones,
+//! and the visits the halves do not share cost twice: there the frame loop
+//! keeps eight-ray packets (README, "Measured", stop 31).
+//!
+//! Every lane does the eight-ray loop's float operations on the same values
+//! (the segments are `Segments::new`'s for each half, joined), so each half
+//! of the hits is bit for bit `packet-fast`'s, and so the scalar traversal's;
+//! the tests hold it to that on hard packets. Packets whose rays move both
+//! ways along an axis are traced as two eight-ray packets.
+
+use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
+use super::packet::{Segments, Stack};
+use super::scalar::{lod_coef, STACK_SIZE, STAND_IN};
+use super::shared_order::{flip_bits, scalar_lists};
+use super::simd::f32x8;
+use super::{Hit, RayPacket};
+use crate::geom::child_planes;
+use crate::octree::{Descriptor, NodeStore};
+use wide::{f32x16, u16x8};
+
+type F = f32x16;
+
+/// The lane bits of a comparison mask.
+#[inline(always)]
+fn bits16(m: F) -> u16 {
+    m.to_bitmask() as u16
+}
+
+/// Lane `k` of a vector in memory.
+#[inline(always)]
+fn lane16(v: &F, k: usize) -> f32 {
+    bytemuck::cast_ref::<F, [f32; 16]>(v)[k]
+}
+
+#[inline(always)]
+fn join(a: f32x8, b: f32x8) -> F {
+    let mut v = [0f32; 16];
+    v[..8].copy_from_slice(&a.to_array());
+    v[8..].copy_from_slice(&b.to_array());
+    F::new(v)
+}
+
+#[inline(always)]
+fn split(v: F) -> [f32x8; 2] {
+    let a = v.to_array();
+    [f32x8::new(a[..8].try_into().unwrap()), f32x8::new(a[8..].try_into().unwrap())]
+}
+
+#[inline(always)]
+fn join_arrays(a: &[f32; 8], b: &[f32; 8]) -> [f32; 16] {
+    let mut v = [0f32; 16];
+    v[..8].copy_from_slice(a);
+    v[8..].copy_from_slice(b);
+    v
+}
+
+/// The sixteen rays' segments: [`Segments`] of the two halves, lane for lane.
+struct Seg16 {
+    a: [F; 3],
+    d: [F; 3],
+    inv: [F; 3],
+    t0: [f32; 16],
+    len: [f32; 16],
+    hit_root: u16,
+    start: F,
+}
+
+impl Seg16 {
+    #[inline(always)]
+    fn new(s0: &Segments, s1: &Segments) -> Seg16 {
+        let j3 = |a: &[f32x8; 3], b: &[f32x8; 3]| [0, 1, 2].map(|k| join(a[k], b[k]));
+        Seg16 {
+            a: j3(&s0.a, &s1.a),
+            d: j3(&s0.d, &s1.d),
+            inv: j3(&s0.inv, &s1.inv),
+            t0: join_arrays(&s0.t0, &s1.t0),
+            len: join_arrays(&s0.len, &s1.len),
+            hit_root: s0.hit_root as u16 | (s1.hit_root as u16) << 8,
+            start: join(s0.start, s1.start),
+        }
+    }
+
+    /// [`Segments::record`] on sixteen lanes.
+    #[inline(always)]
+    fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, mut r: u16) {
+        let t = tin.to_array();
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            out[k] = Hit { node, t: self.t0[k] + t[k] * self.len[k] };
+        }
+    }
+
+    /// Lane `k`'s segment origin and direction.
+    #[inline(always)]
+    fn ray(&self, k: usize) -> ([f32; 3], [f32; 3]) {
+        let (a, d) = (&self.a, &self.d);
+        (
+            [lane16(&a[0], k), lane16(&a[1], k), lane16(&a[2], k)],
+            [lane16(&d[0], k), lane16(&d[1], k), lane16(&d[2], k)],
+        )
+    }
+
+    /// [`Segments::record_leaf`] on sixteen lanes.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
+        &self,
+        store: &S,
+        read: bool,
+        out: &mut [Hit; 16],
+        node: u32,
+        leaf: &Descriptor,
+        depth: u32,
+        centre: [f32; 3],
+        tin: F,
+        tout: F,
+        mut r: u16,
+    ) -> u16 {
+        if L::IS_CUBE || depth == STAND_IN {
+            self.record(out, node, tin, r);
+            return r;
+        }
+        let leaf = &if read { *leaf } else { store.node(node) };
+        if !leaf.is_leaf() {
+            self.record(out, node, tin, r);
+            return r;
+        }
+        let shape = L::prepare(leaf, centre, half_of(depth));
+        let mut hit = 0u16;
+        let (ti, to) = (tin.to_array(), tout.to_array());
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let (a, d) = self.ray(k);
+            if let Some(t) = L::test(&shape, a, d, ti[k], to[k]) {
+                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                hit |= 1 << k;
+            }
+        }
+        hit
+    }
+
+    /// [`Segments::record_parent`] on sixteen lanes: the rays that hit the
+    /// parent slab `shape`, recorded, and those that walk its children.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn record_parent<L: LeafShape>(
+        &self,
+        out: &mut [Hit; 16],
+        shape: &L::Prepared,
+        tn: &Descriptor,
+        node: u32,
+        resident: bool,
+        centre: [f32; 3],
+        half: f32,
+        tin: F,
+        tout: F,
+        mut r: u16,
+    ) -> (u16, u16) {
+        let (mut hit, mut descend) = (0u16, 0u16);
+        let mut ti = tin.to_array();
+        // Where a ray starts inside the node, its t_in from the node's faces,
+        // as the eight-ray loop takes it (`cell_span8` on each half).
+        let mut started = r & bits16(tin.simd_eq(self.start));
+        if started != 0 {
+            let half3 = |v: &[F; 3], h: usize| [0, 1, 2].map(|k| split(v[k])[h]);
+            let faces = [0, 1].map(|h| {
+                cell_span8(&half3(&self.a, h), &half3(&self.d, h), &half3(&self.inv, h), centre, half)
+                    .0
+                    .to_array()
+            });
+            while started != 0 {
+                let k = started.trailing_zeros() as usize;
+                started &= started - 1;
+                ti[k] = faces[k >> 3][k & 7];
+            }
+        }
+        let to = tout.to_array();
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let (a, d) = self.ray(k);
+            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (ti[k], to[k])) {
+                ParentHit::Miss => {}
+                ParentHit::Hit(node, t) => {
+                    out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                    hit |= 1 << k;
+                }
+                ParentHit::Descend => descend |= 1 << k,
+            }
+        }
+        (hit, descend)
+    }
+}
+
+/// [`LodLines`](super::packet::LodLines) on sixteen lanes.
+struct Lod16 {
+    bias: F,
+    slope: F,
+}
+
+impl Lod16 {
+    const OFF: Lod16 = Lod16 { bias: F::ZERO, slope: F::ZERO };
+
+    #[inline(always)]
+    fn new<S: NodeStore + ?Sized>(store: &S, seg: &Seg16, lod: f32) -> Lod16 {
+        let k = F::splat(lod_coef(&store.root_cube(), lod));
+        Lod16 { bias: k * F::new(seg.t0), slope: k * F::new(seg.len) }
+    }
+
+    #[inline(always)]
+    fn stops(&self, depth: u32, tin: F, r: u16) -> u16 {
+        r & bits16(F::splat(half_of(depth)).simd_le(self.bias + self.slope * tin))
+    }
+}
+
+/// A stack entry for sixteen rays.
+#[derive(Clone, Copy)]
+struct E16 {
+    tin: F,
+    tout: F,
+    node: u32,
+    depth: u32,
+    planes: [f32; 3],
+    r: u16,
+}
+
+impl E16 {
+    /// [`Entry::child`](super::packet::Entry::child) for sixteen rays.
+    #[inline(always)]
+    fn child(&self, tn: &Descriptor, resident: bool, slot: usize, tin: F, tout: F, r: u16) -> E16 {
+        if resident {
+            let planes = child_planes(self.planes, self.depth, slot);
+            E16 { tin, tout, node: tn.child(slot), depth: self.depth + 1, planes, r }
+        } else {
+            E16 { tin, tout, node: self.node, depth: STAND_IN, planes: self.planes, r }
+        }
+    }
+}
+
+/// [`Traversal::trace16`](super::Traversal::trace16) of `packet-fast`: `top` is
+/// lanes 0–7 (pixel rows y and y + 1 of the block), `bottom` lanes 8–15 (rows
+/// y + 2 and y + 3), both with the same level of detail; each ray starts at
+/// `near` as in [`Traversal::trace_from`](super::Traversal::trace_from) (0:
+/// from the root's entry, as `trace_shaped`). `None` where the rays move both
+/// ways along an axis: no one child order, so the caller traces the halves.
+#[inline(never)]
+pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    top: &RayPacket,
+    bottom: &RayPacket,
+    near: f32,
+    stop_depth: u32,
+) -> Option<[Hit; 16]> {
+    let mut out = [Hit::MISS; 16];
+    if store.is_empty() {
+        return Some(out);
+    }
+    let mut s0 = Segments::new(store, top);
+    s0.start_at(near);
+    let mut s1 = Segments::new(store, bottom);
+    s1.start_at(near);
+    let seg = Seg16::new(&s0, &s1);
+    if seg.hit_root == 0 {
+        return Some(out);
+    }
+    let flip = shared_order16(&seg)?;
+    if top.lod > 0.0 {
+        trace_shared16::<L, true, S>(
+            store,
+            &seg,
+            &Lod16::new(store, &seg, top.lod),
+            flip,
+            stop_depth,
+            &mut out,
+        );
+    } else {
+        trace_shared16::<L, false, S>(store, &seg, &Lod16::OFF, flip, stop_depth, &mut out);
+    }
+    Some(out)
+}
+
+/// `packet_fast::shared_order` on sixteen lanes.
+#[inline(always)]
+fn shared_order16(seg: &Seg16) -> Option<usize> {
+    let mut flip = 0;
+    for axis in 0..3 {
+        let d = seg.d[axis];
+        let down = bits16(d.simd_lt(F::ZERO)) & seg.hit_root;
+        let up = bits16(d.simd_gt(F::ZERO)) & seg.hit_root;
+        if down != 0 && up != 0 {
+            return None;
+        }
+        if down != 0 {
+            flip |= 4 >> axis;
+        }
+    }
+    Some(flip)
+}
+
+/// `packet_fast::trace_shared` on sixteen lanes, step for step.
+#[inline(never)]
+fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized>(
+    store: &S,
+    seg: &Seg16,
+    lod: &Lod16,
+    flip: usize,
+    stop_depth: u32,
+    out: &mut [Hit; 16],
+) {
+    let mut s = seg.hit_root;
+    // Sixteen scalar stacks bound it, as eight bound the eight-ray stack.
+    let mut stack: Stack<E16, { 16 * STACK_SIZE }> = Stack::new();
+    stack.push(E16 { tin: seg.start, tout: F::ONE, node: 0, depth: 0, planes: [0.0; 3], r: s });
+    while let Some(e) = stack.pop() {
+        let E16 { tin, node, depth, .. } = e;
+        let mut r = e.r & s;
+        if r == 0 {
+            continue;
+        }
+        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
+        let read = depth < stop_depth && !(LOD && small == r);
+        let tn = if read { store.node(node) } else { Descriptor::default() };
+        if tn.is_leaf() {
+            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, e.planes, tin, e.tout, r);
+            s ^= done;
+            if s == 0 {
+                return;
+            }
+            continue;
+        }
+        if LOD && small != 0 {
+            seg.record(out, node, tin, small);
+            s ^= small;
+            r ^= small;
+            if s == 0 {
+                return;
+            }
+        }
+        if let Some(shape) =
+            if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
+        {
+            let resident = store.children_resident(tn.first_child);
+            let (hit, descend) = seg.record_parent::<L>(
+                out,
+                &shape,
+                &tn,
+                node,
+                resident,
+                e.planes,
+                half_of(depth),
+                tin,
+                e.tout,
+                r,
+            );
+            s ^= hit;
+            if s == 0 {
+                return;
+            }
+            r = descend;
+            if r == 0 {
+                continue;
+            }
+        }
+        let (halves, touched) = child_halves16(seg, &e, r, flip);
+        let present = flip_bits(tn.child_mask, flip);
+        let resident = store.children_resident(tn.first_child);
+        let mut order = touched & present;
+        let stop =
+            depth + 1 == stop_depth || (LOD && depth + 1 < stop_depth && lod.stops(depth + 1, tin, r) == r);
+        if stop {
+            s = stop_children16::<L, S>(store, seg, &e, &tn, resident, order, flip, &halves, s, out);
+            if s == 0 {
+                return;
+            }
+            continue;
+        }
+        while order != 0 {
+            let i = order.trailing_zeros() as usize;
+            order &= order - 1;
+            let c = i ^ flip;
+            let (lo, hi, m) = halves.child(i);
+            if m == 0 {
+                continue;
+            }
+            stack.push(e.child(&tn, resident, c, lo, hi, m));
+        }
+    }
+}
+
+/// `packet_fast::stop_children` on sixteen lanes.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn stop_children16<L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    seg: &Seg16,
+    e: &E16,
+    tn: &Descriptor,
+    resident: bool,
+    mut order: u8,
+    flip: usize,
+    halves: &Halves16,
+    mut s: u16,
+    out: &mut [Hit; 16],
+) -> u16 {
+    let at = (!L::IS_CUBE && resident).then(|| store.siblings_at(tn.first_child));
+    while order != 0 {
+        let i = 7 - order.leading_zeros() as usize;
+        order ^= 1 << i;
+        let c = i ^ flip;
+        let (tin, tout, m) = halves.child(i);
+        let m = m & s;
+        if m == 0 {
+            continue;
+        }
+        let child = e.child(tn, resident, c, tin, tout, m);
+        let (read, leaf) = match at {
+            Some(at) => (true, store.sibling(at, child.node - tn.first_child)),
+            None => (false, Descriptor::default()),
+        };
+        let done = seg.record_leaf::<L, S>(
+            store,
+            read,
+            out,
+            child.node,
+            &leaf,
+            child.depth,
+            child.planes,
+            tin,
+            tout,
+            m,
+        );
+        s ^= done;
+        if s == 0 {
+            break;
+        }
+    }
+    s
+}
+
+/// `packet_fast::ChildHalves` on sixteen lanes.
+struct Halves16 {
+    lo: [[F; 2]; 3],
+    hi: [[F; 2]; 3],
+    touch: [u16; 8],
+}
+
+impl Halves16 {
+    #[inline(always)]
+    fn child(&self, i: usize) -> (F, F, u16) {
+        let (bx, by, bz) = (i >> 2, (i >> 1) & 1, i & 1);
+        let (lo, hi) = (&self.lo, &self.hi);
+        let tin = lo[0][bx].fast_max(lo[1][by].fast_max(lo[2][bz]));
+        let tout = hi[0][bx].fast_min(hi[1][by].fast_min(hi[2][bz]));
+        (tin, tout, self.touch[i] & bits16(tin.simd_le(tout)))
+    }
+}
+
+/// `packet_fast::child_halves` on sixteen lanes: the same operations (its
+/// comments say why each is there).
+#[inline(always)]
+fn child_halves16(seg: &Seg16, e: &E16, r: u16, flip: usize) -> (Halves16, u8) {
+    let E16 { tin, tout, planes, .. } = *e;
+    let [ax, ay, az] = seg.a;
+    let [dx, dy, dz] = seg.d;
+    let [ix, iy, iz] = seg.inv;
+    let down = [4, 2, 1].map(|bit| if flip & bit != 0 { 0xffffu16 } else { 0 });
+    let [px, py, pz] = planes.map(F::splat);
+    let (lin_x, lin_y, lin_z) =
+        ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
+    let (lout_x, lout_y, lout_z) =
+        ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
+    let [bin_x, bin_y, bin_z] = [lin_x, lin_y, lin_z].map(bits16);
+    let [bout_x, bout_y, bout_z] = [lout_x, lout_y, lout_z].map(bits16);
+    let cross = |plane: F, a: F, inv: F| ((plane - a) * inv).fast_max(tin).fast_min(tout);
+    let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
+    let sides = |bin: u16, bout: u16, f: u16| {
+        let (fin, fout) = (bin ^ f, bout ^ f);
+        [!(fin & fout), fin | fout]
+    };
+    let sx = sides(bin_x, bout_x, down[0]);
+    let sy = sides(bin_y, bout_y, down[1]);
+    let sz = sides(bin_z, bout_z, down[2]);
+    let (vx, vy, vz) = (lin_x ^ lout_x, lin_y ^ lout_y, lin_z ^ lout_z);
+    let halves = |crossed: F, t: F| ([crossed.select(t, tin), tin], [tout, crossed.select(t, tout)]);
+    let (lo_x, hi_x) = halves(vx, tx);
+    let (lo_y, hi_y) = halves(vy, ty);
+    let (lo_z, hi_z) = halves(vz, tz);
+    let tied =
+        r & bits16((tx.simd_eq(ty) & vx & vy) | (ty.simd_eq(tz) & vy & vz) | (tx.simd_eq(tz) & vx & vz));
+    let (mut touch, mut touched) = touch_masks16(r, sx, sy, sz);
+    if tied != 0 {
+        let cross = [bin_x ^ bout_x, bin_y ^ bout_y, bin_z ^ bout_z];
+        let kept = u16x8::new(touch)
+            & u16x8::new(scalar_lists16(tied, cross, [bin_x, bin_y, bin_z], [tx, ty, tz], flip));
+        touch = kept.to_array();
+        touched = !(kept.simd_eq(u16x8::ZERO).to_bitmask() as u8);
+    }
+    (Halves16 { lo: [lo_x, lo_y, lo_z], hi: [hi_x, hi_y, hi_z], touch }, touched)
+}
+
+/// Per child i (by flipped index), the rays of `r` whose segments touch i's
+/// side of all three planes, and bit i set where any does: three 16-bit
+/// shuffles of one vector of the six sides, as `packet_fast::touch_masks`
+/// takes three byte shuffles.
+#[inline(always)]
+fn touch_masks16(r: u16, sx: [u16; 2], sy: [u16; 2], sz: [u16; 2]) -> ([u16; 8], u8) {
+    const X: u16x8 = u16x8::new([0, 0, 0, 0, 1, 1, 1, 1]);
+    const Y: u16x8 = u16x8::new([2, 2, 3, 3, 2, 2, 3, 3]);
+    const Z: u16x8 = u16x8::new([4, 5, 4, 5, 4, 5, 4, 5]);
+    let v = u16x8::new([sx[0] & r, sx[1] & r, sy[0], sy[1], sz[0], sz[1], 0, 0]);
+    let t = v.shuffle(X) & v.shuffle(Y) & v.shuffle(Z);
+    let empty = t.simd_eq(u16x8::ZERO).to_bitmask() as u8;
+    (t.to_array(), !empty)
+}
+
+/// `packet_fast::scalar_lists` for the tied rays of each half.
+#[cold]
+#[inline(never)]
+fn scalar_lists16(tied: u16, cross: [u16; 3], lin: [u16; 3], t: [F; 3], flip: usize) -> [u16; 8] {
+    let t = t.map(split);
+    let keep = [0, 1].map(|h| {
+        let byte = |v: u16| (v >> (8 * h)) as u8;
+        let tied = byte(tied);
+        if tied == 0 {
+            return [0xff; 8];
+        }
+        scalar_lists(tied, cross.map(byte), lin.map(byte), [t[0][h], t[1][h], t[2][h]], flip)
+    });
+    [0, 1, 2, 3, 4, 5, 6, 7].map(|i| keep[0][i] as u16 | (keep[1][i] as u16) << 8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::traverse::packet_fast::PacketFast;
+    use crate::traverse::scalar::Scalar;
+    use crate::traverse::testing::*;
+    use crate::traverse::Traversal;
+    use crate::traverse::{Cube, LaneCounters, Plane, Sphere};
+    use glam::Vec3;
+    use proptest::prelude::{any, proptest, ProptestConfig};
+
+    thread_local! {
+        /// Blocks traced, those on the sixteen-lane path, lanes that hit.
+        static SEEN: std::cell::Cell<(u64, u64, u64)> = const { std::cell::Cell::new((0, 0, 0)) };
+    }
+
+    /// Holds that most blocks since `before` took the sixteen-lane loop, not
+    /// the two-halves path, and (over enough blocks) that their rays hit.
+    fn assert_exercised(before: (u64, u64, u64)) {
+        let now = SEEN.with(|c| c.get());
+        let (blocks, shared, hits) = (now.0 - before.0, now.1 - before.1, now.2 - before.2);
+        assert!(
+            shared * 2 > blocks && (hits * 2 > blocks || blocks < 100),
+            "{blocks} blocks, {shared} shared, {hits} hits"
+        );
+    }
+
+    /// Sixteen lanes against the scalar traversal on each half, bit for bit.
+    fn assert_same16<L: LeafShape>(
+        t: &(impl NodeStore + ?Sized),
+        top: &RayPacket,
+        bottom: &RayPacket,
+        near: f32,
+        stop: u32,
+    ) {
+        let got = PacketFast::trace16::<L, _>(t, top, bottom, near, stop);
+        let seg = Seg16::new(&Segments::new(t, top), &Segments::new(t, bottom));
+        SEEN.with(|c| {
+            let mut c = c.get();
+            c.0 += 1;
+            c.1 += shared_order16(&seg).is_some() as u64;
+            c.2 += got.iter().filter(|h| h.is_hit()).count() as u64;
+            SEEN.set(c)
+        });
+        for (h, rays) in [top, bottom].into_iter().enumerate() {
+            let want = if near > 0.0 {
+                Scalar::trace_from::<L, _, _>(t, rays, near, stop, &mut LaneCounters::default())
+            } else {
+                Scalar::trace_shaped::<L, _, _>(t, rays, stop, &mut LaneCounters::default())
+            };
+            for k in 0..8 {
+                let g = got[8 * h + k];
+                assert!(
+                    want[k].node == g.node && want[k].t.to_bits() == g.t.to_bits(),
+                    "{}: half {h} lane {k} of {rays:?}, near {near}, stop {stop}: scalar {:?}, 16 lanes {g:?}",
+                    L::NAME,
+                    want[k]
+                );
+            }
+        }
+    }
+
+    /// Two hard packets (axis-parallel rays, rays in splitting planes,
+    /// through lattice edges and corners, origins inside voxels) as one
+    /// block: mostly coherent pairs from one origin (one child order for all
+    /// sixteen), else mixed (the two-halves path); a level of detail on a
+    /// third, the beam's start distances on half.
+    fn hard_block(rng: &mut Rng, root: &crate::geom::RootCube, levels: u32) -> (RayPacket, RayPacket, f32) {
+        let mut top = hard_packet(rng, root, levels);
+        let mut bottom = hard_packet(rng, root, levels);
+        if rng.below(4) != 0 && top.valid != 0 {
+            // One coherent block: the bottom half from the top one's rays,
+            // half of them as they are (the hard cases stay hard), half
+            // nudged within their signs (zero components kept).
+            top = coherent(top);
+            bottom = top;
+            let valid: Vec<usize> = (0..8).filter(|&k| top.valid & (1 << k) != 0).collect();
+            for d in bottom.dirs.iter_mut() {
+                *d = top.dirs[valid[rng.below(valid.len() as u64) as usize]];
+                if rng.below(2) == 0 {
+                    *d = Vec3::from_array(d.to_array().map(|c| c * (0.75 + 0.5 * rng.f32())));
+                }
+            }
+            bottom.valid = 0xff;
+        }
+        top.lod = if rng.below(3) == 0 { random_lod(rng, levels) } else { 0.0 };
+        bottom.lod = top.lod;
+        let near = if rng.below(2) == 0 { 0.0 } else { rng.f32() * root.size * 2.0 };
+        (top, bottom, near)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+        /// On mangled, partly resident trees with cube leaves, at every stop depth.
+        #[test]
+        fn sixteen_lanes_match_scalar_on_hard_packets(seed in any::<u64>(), levels in 1u32..8) {
+            let mut rng = Rng(seed);
+            let root = random_root(&mut rng);
+            let t = mangled_tree(&mut rng, root, levels);
+            let before = SEEN.with(|c| c.get());
+            for _ in 0..32 {
+                let (top, bottom, near) = hard_block(&mut rng, &root, levels);
+                let stop = if rng.below(3) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                assert_same16::<Cube>(&t, &top, &bottom, near, stop);
+            }
+            assert_exercised(before);
+        }
+    }
+
+    /// Every leaf shape, with leaf slabs of the hard kinds and parent slabs
+    /// (the voxelizer's and random ones) on half the trees.
+    #[test]
+    fn sixteen_lanes_match_scalar_with_leaf_shapes_and_parent_slabs() {
+        let mut rng = Rng(31);
+        let before = SEEN.with(|c| c.get());
+        for i in 0..200 {
+            let levels = 1 + (i % 7) as u32;
+            let root = random_root(&mut rng);
+            let mut p = mangled_tree(&mut rng, root, levels);
+            p.tree = with_random_slabs(&mut rng, p.tree);
+            if rng.below(2) == 0 {
+                let consistent = rng.below(2) == 0;
+                p.tree = with_parent_slabs(&mut rng, p.tree, consistent);
+            }
+            for _ in 0..12 {
+                let (top, bottom, near) = hard_block(&mut rng, &root, levels);
+                let stop = if rng.below(4) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };
+                assert_same16::<Cube>(&p, &top, &bottom, near, stop);
+                assert_same16::<Sphere>(&p, &top, &bottom, near, stop);
+                assert_same16::<Plane>(&p, &top, &bottom, near, stop);
+            }
+        }
+        assert_exercised(before);
+    }
+}
