@@ -280,8 +280,8 @@ pub trait Traversal: Sync {
 
     /// Whether [`Traversal::trace16`] is a kernel of its own, which the frame
     /// loop then casts primary rays with in 4×4 blocks where nothing is
-    /// counted: `packet-fast` in builds with AVX-512, where sixteen lanes
-    /// cost what eight do ([`packet_fast16`]).
+    /// counted: `packet-fast` in builds with AVX2 or AVX-512, where the
+    /// visits two 4×2 halves share pay for sixteen lanes ([`packet_fast16`]).
     const SIXTEEN: bool = false;
 
     /// Sixteen primary rays, a 4×4 pixel block as its two 4×2 halves `top`

@@ -81,6 +81,21 @@ impl Entry {
 /// its own scalar stack holds, so eight scalar stacks bound the packet's.
 pub(crate) const PACKET_STACK: usize = 8 * STACK_SIZE;
 
+/// The stack of a loop that pushes each child of a node once, for all its
+/// rays (`packet-fast`'s shared order, of eight rays or sixteen): a visit
+/// pops one entry and pushes at most eight, all one level deeper, on top; an
+/// entry below them is popped only once they are all gone. So the entries
+/// form groups of strictly increasing depth from the bottom up, one per
+/// depth from 1 to [`MAX_LEVELS`](crate::util::morton::MAX_LEVELS) (a file
+/// has no more levels), each of at most seven entries but the top one
+/// (whose first entry may not have been popped yet), of eight. However many
+/// rays a packet has: 148 entries, where eight scalar stacks' bound,
+/// [`PACKET_STACK`], is 536. The smaller frame pays: with sixteen rays a
+/// frame took 0.85× the time (1072 entries of 192 bytes touched a new page
+/// of the stack's 206 KB every 4 KB on each call, and evicted the level-1
+/// cache doing it).
+pub(crate) const SHARED_STACK: usize = 7 * crate::util::morton::MAX_LEVELS as usize + 1;
+
 /// A fixed-capacity stack left uninitialised: zeroing ~50 KB per packet would
 /// cost more than shallow packets take to trace.
 pub(crate) struct Stack<T: Copy, const N: usize> {

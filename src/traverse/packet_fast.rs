@@ -30,7 +30,7 @@
 use super::leaf::{half_of, LeafShape};
 use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
-    Segments, Stack, PACKET_STACK,
+    Segments, Stack, SHARED_STACK,
 };
 use super::shared_order::{flip_bits, scalar_lists};
 use super::simd::{bits, f32x8, vmax, vmin};
@@ -82,7 +82,7 @@ impl Traversal for PacketFast {
         trace_packet_secondary::<Self, S, C>(store, rays, stop_depth, counters)
     }
 
-    const SIXTEEN: bool = cfg!(target_feature = "avx512f");
+    const SIXTEEN: bool = cfg!(target_feature = "avx2");
 
     fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
         store: &S,
@@ -163,7 +163,7 @@ fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counter
     out: &mut [Hit; 8],
 ) {
     let mut s = seg.hit_root;
-    let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
+    let mut stack: Stack<Entry, SHARED_STACK> = Stack::new();
     stack.push(Entry { tin: seg.start, ..Entry::root(s) });
     while let Some(e) = stack.pop() {
         let Entry { tin, node, depth, r, .. } = e;

@@ -1,15 +1,16 @@
 //! `packet-fast` on sixteen rays, a 4×4 pixel block: the shared-order loop of
 //! [`packet_fast`](super::packet_fast) (thesis 2.2, appendix A.1.3–A.1.5, without
 //! regrouping) with `f32x16` vectors and `u16` lane bitfields, for the primary
-//! rays of builds with AVX-512 ([`PacketFast::SIXTEEN`](super::Traversal::SIXTEEN)).
+//! rays of builds with AVX2 or AVX-512 ([`PacketFast::SIXTEEN`](super::Traversal::SIXTEEN)).
 //!
-//! Why: on AVX-512 an `f32x16` operation is one instruction, as an `f32x8` one
-//! is, so a visit for sixteen rays costs about what a visit for eight does,
-//! while the two 4×2 halves of a block share the nodes near the root (packets
-//! stay whole down to depth 5; README, "Where a visit's work goes"). Without
-//! AVX-512, `wide` runs each `f32x16` operation as two or four narrower ones,
-//! and the visits the halves do not share cost twice: there the frame loop
-//! keeps eight-ray packets (README, "Measured", stop 31).
+//! Why: the two 4×2 halves of a block share the nodes near the root (packets
+//! stay whole down to depth 5; README, "Where a visit's work goes"), so one
+//! visit does for both what two did. With AVX-512 an `f32x16` operation is
+//! one instruction, as an `f32x8` one is; with AVX2 it is two, and the
+//! shared visits still pay for the visits the halves do not share (0.88× the
+//! time of eight-ray packets, against 0.85× with AVX-512, the framed dragon
+//! at 10 levels); with SSE2 alone it is four, and they do not (1.08×): there
+//! the frame loop keeps eight-ray packets (README, "Measured", stop 31).
 //!
 //! Every lane does the eight-ray loop's float operations on the same values
 //! (the segments are `Segments::new`'s for each half, joined), so each half
@@ -18,8 +19,8 @@
 //! ways along an axis are traced as two eight-ray packets.
 
 use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
-use super::packet::{Segments, Stack};
-use super::scalar::{lod_coef, STACK_SIZE, STAND_IN};
+use super::packet::{Segments, Stack, SHARED_STACK};
+use super::scalar::{lod_coef, STAND_IN};
 use super::shared_order::{flip_bits, scalar_lists};
 use super::simd::f32x8;
 use super::{Hit, RayPacket};
@@ -319,8 +320,7 @@ fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized>(
     out: &mut [Hit; 16],
 ) {
     let mut s = seg.hit_root;
-    // Sixteen scalar stacks bound it, as eight bound the eight-ray stack.
-    let mut stack: Stack<E16, { 16 * STACK_SIZE }> = Stack::new();
+    let mut stack: Stack<E16, SHARED_STACK> = Stack::new();
     stack.push(E16 { tin: seg.start, tout: F::ONE, node: 0, depth: 0, planes: [0.0; 3], r: s });
     while let Some(e) = stack.pop() {
         let E16 { tin, node, depth, .. } = e;
@@ -556,13 +556,14 @@ mod tests {
         static SEEN: std::cell::Cell<(u64, u64, u64)> = const { std::cell::Cell::new((0, 0, 0)) };
     }
 
-    /// Holds that most blocks since `before` took the sixteen-lane loop, not
-    /// the two-halves path, and (over enough blocks) that their rays hit.
+    /// Holds that many blocks since `before` took the sixteen-lane loop (three
+    /// in four are built coherent), not the two-halves path, and (over
+    /// enough blocks) that their rays hit.
     fn assert_exercised(before: (u64, u64, u64)) {
         let now = SEEN.with(|c| c.get());
         let (blocks, shared, hits) = (now.0 - before.0, now.1 - before.1, now.2 - before.2);
         assert!(
-            shared * 2 > blocks && (hits * 2 > blocks || blocks < 100),
+            shared * 3 > blocks && (hits * 2 > blocks || blocks < 100),
             "{blocks} blocks, {shared} shared, {hits} hits"
         );
     }

@@ -197,7 +197,7 @@ fn full_dragon_images_match_scalar() {
 }
 
 /// `packet-fast` with its sixteen-ray blocks forced on, whatever the build
-/// (the frame loop takes them only where AVX-512 makes them pay):
+/// (the frame loop takes them only where AVX2 or AVX-512 makes them pay):
 /// everything else is `packet-fast`'s.
 struct Sixteen;
 
