@@ -305,16 +305,7 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         }
         for by in (0..rows).step_by(2) {
             for bx in (block_x..block_x1).step_by(4) {
-                let mut rays =
-                    RayPacket { origin: camera.eye, dirs: camera.ray_dirs_4x2(bx, y0 + by), valid: 0, lod };
-                for k in 0..8u32 {
-                    let (x, y) = (bx + (k & 3), by + (k >> 2));
-                    if x < w && y < rows {
-                        rays.valid |= 1 << k;
-                    } else {
-                        rays.dirs[k as usize] = glam::Vec3::Z;
-                    }
-                }
+                let rays = packet_4x2(camera, lod, (bx, by), y0, rows);
                 let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
                 let hits = if beam {
                     T::trace_from::<L, S, _>(store, &rays, near, stop_depth, &mut pc)
@@ -357,19 +348,7 @@ fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
 ) {
     let w = camera.width;
     let rows = (index.len() as u32) / w;
-    let half = |bx: u32, by: u32| {
-        let mut rays =
-            RayPacket { origin: camera.eye, dirs: camera.ray_dirs_4x2(bx, y0 + by), valid: 0, lod };
-        for k in 0..8u32 {
-            let (x, y) = (bx + (k & 3), by + (k >> 2));
-            if x < w && y < rows {
-                rays.valid |= 1 << k;
-            } else {
-                rays.dirs[k as usize] = glam::Vec3::Z;
-            }
-        }
-        rays
-    };
+    let half = |bx: u32, by: u32| packet_4x2(camera, lod, (bx, by), y0, rows);
     for by in (0..rows).step_by(4) {
         for bx in (block_x..block_x1).step_by(4) {
             let hits = T::trace16::<L, S>(store, &half(bx, by), &half(bx, by + 2), near, stop_depth);
@@ -385,4 +364,21 @@ fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
             }
         }
     }
+}
+
+/// The primary rays of the 4×2 pixel block at column `bx`, row `by` of the
+/// tile at image row `y0` (`rows` high): lanes past the picture's right edge
+/// or the tile's bottom are not valid (and point along +z, never read).
+#[inline(always)]
+fn packet_4x2(camera: &Camera, lod: f32, (bx, by): (u32, u32), y0: u32, rows: u32) -> RayPacket {
+    let mut rays = RayPacket { origin: camera.eye, dirs: camera.ray_dirs_4x2(bx, y0 + by), valid: 0, lod };
+    for k in 0..8u32 {
+        let (x, y) = (bx + (k & 3), by + (k >> 2));
+        if x < camera.width && y < rows {
+            rays.valid |= 1 << k;
+        } else {
+            rays.dirs[k as usize] = glam::Vec3::Z;
+        }
+    }
+    rays
 }

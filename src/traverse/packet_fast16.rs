@@ -659,12 +659,7 @@ mod tests {
         for i in 0..200 {
             let levels = 1 + (i % 7) as u32;
             let root = random_root(&mut rng);
-            let mut p = mangled_tree(&mut rng, root, levels);
-            p.tree = with_random_slabs(&mut rng, p.tree);
-            if rng.below(2) == 0 {
-                let consistent = rng.below(2) == 0;
-                p.tree = with_parent_slabs(&mut rng, p.tree, consistent);
-            }
+            let p = shaped_tree(&mut rng, root, levels);
             for _ in 0..12 {
                 let (top, bottom, near) = hard_block(&mut rng, &root, levels);
                 let stop = if rng.below(4) == 0 { rng.below(levels as u64 + 1) as u32 } else { levels };

@@ -585,6 +585,20 @@ pub fn with_parent_slabs(rng: &mut Rng, mut t: Octree, consistent: bool) -> Octr
     t
 }
 
+/// A [`mangled_tree`] with leaf slabs of the hard kinds
+/// ([`with_random_slabs`]) and, on half the trees, parent slabs
+/// ([`with_parent_slabs`]: the voxelizer's on half of those, random ones on
+/// the rest): the trees the shaped-leaf equivalence tests run on.
+pub fn shaped_tree(rng: &mut Rng, root: RootCube, levels: u32) -> Partial {
+    let mut p = mangled_tree(rng, root, levels);
+    p.tree = with_random_slabs(rng, p.tree);
+    if rng.below(2) == 0 {
+        let consistent = rng.below(2) == 0;
+        p.tree = with_parent_slabs(rng, p.tree, consistent);
+    }
+    p
+}
+
 /// `T` and the scalar traversal agree lane for lane, bit for bit, with leaf
 /// shape `L`, and every lane visits as many nodes as its scalar ray.
 pub fn assert_same_shaped<T: Traversal, L: super::LeafShape>(
