@@ -382,12 +382,16 @@ fn render<S: NodeStore>(
     let rays = (a.width * a.height) as f64;
     let hits = frame.hit_pixels();
     eprintln!(
-        "{name}: {}x{} {} rays, {} ({} leaves) at stop depth {stop}/{levels}{}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
+        "{name}: {}x{} {} rays, {} ({} leaves{}) at stop depth {stop}/{levels}{}, {}, {}: best {best:.2} ms, median {median:.2} ms, {:.2} Mrays/s; shading {shade_ms:.2} ms; {hits} hit pixels -> {}",
         a.width,
         a.height,
         rays,
         algo.name(),
         leaf.name(),
+        match algo.packet_rays(targets.cost) {
+            1 => String::new(),
+            n => format!(", {n}-ray packets"),
+        },
         a.lod.map(|f| format!(" with level of detail x{f}")).unwrap_or_default(),
         plural(threads, "thread"),
         if warm_frames > 0 {
@@ -456,6 +460,7 @@ fn render<S: NodeStore>(
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
             "beam": targets.beam, "warmup_s": warm_s, "warmup_frames": warm_frames,
+            "packet_rays": algo.packet_rays(targets.cost),
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {

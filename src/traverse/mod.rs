@@ -344,6 +344,19 @@ impl Algo {
         Algo::PacketFast
     }
 
+    /// How many primary rays one cast of this traversal takes in this build:
+    /// 16 for `packet-fast` where its 4×4 blocks run ([`Traversal::SIXTEEN`])
+    /// unless the frame is `counted` (`--stats`, the cost view: eight-ray
+    /// packets, the counters' unit), 8 for the packet traversals, 1 for the
+    /// per-ray ones.
+    pub fn packet_rays(self, counted: bool) -> u32 {
+        match self {
+            Algo::PacketFast if packet_fast::PacketFast::SIXTEEN && !counted => 16,
+            Algo::PacketFast | Algo::Packet => 8,
+            Algo::Scalar | Algo::Esvo => 1,
+        }
+    }
+
     /// Calls `v` with the traversal type this value names, so that callers
     /// monomorphise their frame loops once per algorithm instead of matching.
     pub fn dispatch<V: AlgoVisitor>(self, v: V) -> V::Output {
