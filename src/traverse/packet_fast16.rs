@@ -8,8 +8,8 @@
 //! visit does for both what two did. With AVX-512 an `f32x16` operation is
 //! one instruction, as an `f32x8` one is; with AVX2 it is two, and the
 //! shared visits still pay for the visits the halves do not share (0.88× the
-//! time of eight-ray packets, against 0.85× with AVX-512, the framed dragon
-//! at 10 levels); with SSE2 alone it is four, and they do not (1.08×): there
+//! time of eight-ray packets, against 0.73–0.76× with AVX-512, the framed
+//! dragon at 10 levels); with SSE2 alone it is four, and they do not (1.08×): there
 //! the frame loop keeps eight-ray packets (README, "Measured", stop 31).
 //!
 //! Every lane does the eight-ray loop's float operations on the same values
