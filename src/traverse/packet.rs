@@ -285,7 +285,7 @@ impl Segments {
         centre: [f32; 3],
         tin: f32x8,
         tout: f32x8,
-        mut r: u8,
+        r: u8,
     ) -> u8 {
         if L::IS_CUBE || depth == STAND_IN {
             self.record(out, node, tin, r);
@@ -298,24 +298,20 @@ impl Segments {
             return r;
         }
         let shape = L::prepare(leaf, centre, half_of(depth));
-        let mut hit = 0u8;
         // Lane by lane from memory: most leaf visits test one or two lanes,
         // and storing all eight lanes of six vectors first cost more than the
         // test (callgrind, plane leaves on the 10-level dragon at 512×384:
         // 3.7 % of the traversal's instructions, 528.4 M before, 508.9 M after).
         let (ti, to) = (lanes(tin), lanes(tout));
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u8
+    }
+
+    /// Lane `k`'s segment origin and direction, read from memory.
+    #[inline(always)]
+    fn ray(&self, k: usize) -> ([f32; 3], [f32; 3]) {
         let (a, d) = (&self.a, &self.d);
-        while r != 0 {
-            let k = r.trailing_zeros() as usize;
-            r &= r - 1;
-            let a = [lane(&a[0], k), lane(&a[1], k), lane(&a[2], k)];
-            let d = [lane(&d[0], k), lane(&d[1], k), lane(&d[2], k)];
-            if let Some(t) = L::test(&shape, a, d, ti[k], to[k]) {
-                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
-                hit |= 1 << k;
-            }
-        }
-        hit
+        ([lane(&a[0], k), lane(&a[1], k), lane(&a[2], k)], [lane(&d[0], k), lane(&d[1], k), lane(&d[2], k)])
     }
 
     /// The rays of `r` at the inner node `node` (`tn`, centre planes
@@ -336,12 +332,8 @@ impl Segments {
         half: f32,
         tin: f32x8,
         tout: f32x8,
-        mut r: u8,
+        r: u8,
     ) -> (u8, u8) {
-        let (mut hit, mut descend) = (0u8, 0u8);
-        // The lane loop is `record_leaf`'s again: one helper taking a closure
-        // for both cost plane leaves 10 % more instructions (218.2 M against
-        // 198.9 M in `trace_from`, the callgrind frame of the README).
         // Where a ray starts inside the node (the beam pass's start
         // distances), its t_in from the node's faces instead.
         let started = r & bits(tin.simd_eq(self.start));
@@ -351,13 +343,71 @@ impl Segments {
             tin
         };
         let (ti, to) = (lanes(tin), lanes(tout));
-        let (a, d) = (&self.a, &self.d);
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        let node_of = (tn, node, resident, centre);
+        let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
+        (hit as u8, descend as u8)
+    }
+}
+
+/// The per-lane scalars of a packet of `N` rays at one node: the world
+/// distance of each lane's segment (t0 + t·len) and its part of the node,
+/// [`ti`, `to`]. Its lane loops, for leaf shapes and parent slabs, serve the
+/// packets of eight rays and of sixteen.
+pub(crate) struct Lanes<'a, const N: usize> {
+    pub t0: &'a [f32; N],
+    pub len: &'a [f32; N],
+    pub ti: &'a [f32; N],
+    pub to: &'a [f32; N],
+}
+
+impl<const N: usize> Lanes<'_, N> {
+    /// The rays of `r` (lane k's segment `ray(k)`) that hit the leaf shape
+    /// `shape`, recorded as node `node` at their hits: the scalar
+    /// traversal's test, lane by lane.
+    #[inline(always)]
+    pub fn leaf<L: LeafShape>(
+        &self,
+        shape: &L::Prepared,
+        node: u32,
+        ray: impl Fn(usize) -> ([f32; 3], [f32; 3]),
+        mut r: u32,
+        out: &mut [Hit; N],
+    ) -> u32 {
+        let mut hit = 0;
         while r != 0 {
             let k = r.trailing_zeros() as usize;
             r &= r - 1;
-            let a = [lane(&a[0], k), lane(&a[1], k), lane(&a[2], k)];
-            let d = [lane(&d[0], k), lane(&d[1], k), lane(&d[2], k)];
-            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (ti[k], to[k])) {
+            let (a, d) = ray(k);
+            if let Some(t) = L::test(shape, a, d, self.ti[k], self.to[k]) {
+                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                hit |= 1 << k;
+            }
+        }
+        hit
+    }
+
+    /// The rays of `r` at the inner node `node` (`tn`, children `resident`
+    /// or not, centre planes `centre`) with the parent slab `shape`: those
+    /// that hit it, recorded, and those that walk its children; [`parent_hit`]
+    /// lane by lane. (One loop for leaves and parents, the hit test taken as
+    /// a closure, cost plane leaves 10 % more instructions: 218.2 M against
+    /// 198.9 M in `trace_from`, the callgrind frame of the README.)
+    #[inline(always)]
+    pub fn parent<L: LeafShape>(
+        &self,
+        shape: &L::Prepared,
+        (tn, node, resident, centre): (&Descriptor, u32, bool, [f32; 3]),
+        ray: impl Fn(usize) -> ([f32; 3], [f32; 3]),
+        mut r: u32,
+        out: &mut [Hit; N],
+    ) -> (u32, u32) {
+        let (mut hit, mut descend) = (0, 0);
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let (a, d) = ray(k);
+            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (self.ti[k], self.to[k])) {
                 ParentHit::Miss => {}
                 ParentHit::Hit(node, t) => {
                     out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };

@@ -18,8 +18,8 @@
 //! the tests hold it to that on hard packets. Packets whose rays move both
 //! ways along an axis are traced as two eight-ray packets.
 
-use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
-use super::packet::{Segments, Stack, SHARED_STACK};
+use super::leaf::{cell_span8, half_of, LeafShape};
+use super::packet::{Lanes, Segments, Stack, SHARED_STACK};
 use super::scalar::{lod_coef, STAND_IN};
 use super::shared_order::{flip_bits, scalar_lists};
 use super::simd::f32x8;
@@ -44,10 +44,7 @@ fn lane16(v: &F, k: usize) -> f32 {
 
 #[inline(always)]
 fn join(a: f32x8, b: f32x8) -> F {
-    let mut v = [0f32; 16];
-    v[..8].copy_from_slice(&a.to_array());
-    v[8..].copy_from_slice(&b.to_array());
-    F::new(v)
+    F::new(join_arrays(&a.to_array(), &b.to_array()))
 }
 
 #[inline(always)]
@@ -125,7 +122,7 @@ impl Seg16 {
         centre: [f32; 3],
         tin: F,
         tout: F,
-        mut r: u16,
+        r: u16,
     ) -> u16 {
         if L::IS_CUBE || depth == STAND_IN {
             self.record(out, node, tin, r);
@@ -137,18 +134,9 @@ impl Seg16 {
             return r;
         }
         let shape = L::prepare(leaf, centre, half_of(depth));
-        let mut hit = 0u16;
         let (ti, to) = (tin.to_array(), tout.to_array());
-        while r != 0 {
-            let k = r.trailing_zeros() as usize;
-            r &= r - 1;
-            let (a, d) = self.ray(k);
-            if let Some(t) = L::test(&shape, a, d, ti[k], to[k]) {
-                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
-                hit |= 1 << k;
-            }
-        }
-        hit
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u16
     }
 
     /// [`Segments::record_parent`] on sixteen lanes: the rays that hit the
@@ -166,9 +154,8 @@ impl Seg16 {
         half: f32,
         tin: F,
         tout: F,
-        mut r: u16,
+        r: u16,
     ) -> (u16, u16) {
-        let (mut hit, mut descend) = (0u16, 0u16);
         let mut ti = tin.to_array();
         // Where a ray starts inside the node, its t_in from the node's faces,
         // as the eight-ray loop takes it (`cell_span8` on each half).
@@ -187,20 +174,10 @@ impl Seg16 {
             }
         }
         let to = tout.to_array();
-        while r != 0 {
-            let k = r.trailing_zeros() as usize;
-            r &= r - 1;
-            let (a, d) = self.ray(k);
-            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (ti[k], to[k])) {
-                ParentHit::Miss => {}
-                ParentHit::Hit(node, t) => {
-                    out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
-                    hit |= 1 << k;
-                }
-                ParentHit::Descend => descend |= 1 << k,
-            }
-        }
-        (hit, descend)
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        let node_of = (tn, node, resident, centre);
+        let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
+        (hit as u16, descend as u16)
     }
 }
 
