@@ -312,19 +312,8 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
                 } else {
                     T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut pc)
                 };
-                for k in 0..8u32 {
-                    if rays.valid & (1 << k) != 0 {
-                        let (x, y) = (bx + (k & 3), by + (k >> 2));
-                        let p = (y * w + x) as usize;
-                        index[p] = hits[k as usize].node;
-                        if !depth.is_empty() {
-                            depth[p] = hits[k as usize].t;
-                        }
-                        if !cost.is_empty() {
-                            cost[p] = pc.lanes[k as usize];
-                        }
-                    }
-                }
+                let lanes = pc.lanes;
+                put_hits(&hits, &lanes, (bx, by), w, (index, &mut *depth, &mut *cost));
             }
         }
     }
@@ -352,16 +341,7 @@ fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
     for by in (0..rows).step_by(4) {
         for bx in (block_x..block_x1).step_by(4) {
             let hits = T::trace16::<L, S>(store, &half(bx, by), &half(bx, by + 2), near, stop_depth);
-            for k in 0..16u32 {
-                let (x, y) = (bx + (k & 3), by + (k >> 2));
-                if x < w && y < rows {
-                    let p = (y * w + x) as usize;
-                    index[p] = hits[k as usize].node;
-                    if !depth.is_empty() {
-                        depth[p] = hits[k as usize].t;
-                    }
-                }
-            }
+            put_hits(&hits, &[], (bx, by), w, (&mut *index, &mut *depth, &mut []));
         }
     }
 }
@@ -381,4 +361,33 @@ fn packet_4x2(camera: &Camera, lod: f32, (bx, by): (u32, u32), y0: u32, rows: u3
         }
     }
     rays
+}
+
+/// Writes the hits of a block four pixels wide at column `bx`, row `by` of
+/// a tile `w` pixels wide (lane k at (bx + k mod 4, by + k / 4)) into the
+/// tile's targets, the depth and the visit counts `lanes` only where those
+/// targets are kept; pixels past the picture's edge or the tile's bottom
+/// are left alone.
+#[inline(always)]
+fn put_hits(
+    hits: &[Hit],
+    lanes: &[u32],
+    (bx, by): (u32, u32),
+    w: u32,
+    (index, depth, cost): (&mut [u32], &mut [f32], &mut [u32]),
+) {
+    let rows = index.len() as u32 / w;
+    for (k, hit) in hits.iter().enumerate() {
+        let (x, y) = (bx + (k as u32 & 3), by + (k as u32 >> 2));
+        if x < w && y < rows {
+            let p = (y * w + x) as usize;
+            index[p] = hit.node;
+            if !depth.is_empty() {
+                depth[p] = hit.t;
+            }
+            if !cost.is_empty() {
+                cost[p] = lanes[k];
+            }
+        }
+    }
 }
