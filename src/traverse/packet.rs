@@ -37,15 +37,17 @@ use std::mem::MaybeUninit;
 pub struct Packet;
 
 /// A packet stack entry (thesis: node, depth, t_in[n], t_out[n], R), with the
-/// node's centre planes (in the padding the two vectors' alignment leaves).
+/// node's centre planes (in the padding the two vectors' alignment leaves):
+/// eight rays' `f32x8` and `u8` by default, sixteen rays' `f32x16` and `u16`
+/// in `packet_fast16`.
 #[derive(Clone, Copy)]
-pub(crate) struct Entry {
-    pub tin: f32x8,
-    pub tout: f32x8,
+pub(crate) struct Entry<V = f32x8, M = u8> {
+    pub tin: V,
+    pub tout: V,
     pub node: u32,
     pub depth: u32,
     pub planes: [f32; 3],
-    pub r: u8,
+    pub r: M,
 }
 
 impl Entry {
@@ -54,20 +56,14 @@ impl Entry {
     pub fn root(r: u8) -> Entry {
         Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, planes: [0.0; 3], r }
     }
+}
 
+impl<V: Copy, M: Copy> Entry<V, M> {
     /// The entry for child `slot` of the node `node` (`tn`) of this entry, or a
     /// stand-in for it (a hit on the node itself) when the children's page is
     /// not resident.
     #[inline(always)]
-    pub fn child(
-        &self,
-        tn: &Descriptor,
-        resident: bool,
-        slot: usize,
-        tin: f32x8,
-        tout: f32x8,
-        r: u8,
-    ) -> Entry {
+    pub fn child(&self, tn: &Descriptor, resident: bool, slot: usize, tin: V, tout: V, r: M) -> Entry<V, M> {
         if resident {
             let planes = child_planes(self.planes, self.depth, slot);
             Entry { tin, tout, node: tn.child(slot), depth: self.depth + 1, planes, r }

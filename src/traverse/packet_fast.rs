@@ -27,12 +27,12 @@
 //! level of detail stops it) are not pushed: they are taken front to back in
 //! their parent's visit, in the order the stack would pop them.
 
-use super::leaf::{half_of, LeafShape};
+use super::leaf::LeafShape;
 use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
-    Segments, Stack, SHARED_STACK,
+    Segments,
 };
-use super::shared_order::{flip_bits, scalar_lists};
+use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
 use super::simd::{bits, f32x8, vmax, vmin};
 use super::{trace_halves, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
@@ -125,7 +125,9 @@ fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Count
         return out;
     }
     match shared_order(seg) {
-        Some(flip) => trace_shared::<L, LOD, S, C>(store, seg, lod, flip, stop_depth, counters, &mut out),
+        Some(flip) => {
+            trace_shared::<Segments, L, LOD, S, C>(store, seg, lod, flip, stop_depth, counters, &mut out)
+        }
         None => return trace_literal::<L, LOD, S, C>(store, seg, lod, stop_depth, counters),
     }
     out
@@ -152,108 +154,72 @@ fn shared_order(seg: &Segments) -> Option<usize> {
     Some(flip)
 }
 
-#[inline(always)]
-fn trace_shared<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
-    store: &S,
-    seg: &Segments,
-    lod: &LodLines,
-    flip: usize,
-    stop_depth: u32,
-    counters: &mut C,
-    out: &mut [Hit; 8],
-) {
-    let mut s = seg.hit_root;
-    let mut stack: Stack<Entry, SHARED_STACK> = Stack::new();
-    stack.push(Entry { tin: seg.start, ..Entry::root(s) });
-    while let Some(e) = stack.pop() {
-        let Entry { tin, node, depth, r, .. } = e;
-        let mut r = r & s;
-        if r == 0 {
-            continue;
-        }
+impl SharedPacket for Segments {
+    type V = f32x8;
+    type M = u8;
+    type Lod = LodLines;
+    type Halves = ChildHalves;
+    type Out = [Hit; 8];
+
+    #[inline(always)]
+    fn hit_root(&self) -> u8 {
+        self.hit_root
+    }
+    #[inline(always)]
+    fn root(&self, r: u8) -> Entry {
+        Entry { tin: self.start, ..Entry::root(r) }
+    }
+    #[inline(always)]
+    fn lod_stops(lod: &LodLines, depth: u32, tin: f32x8, r: u8) -> u8 {
+        lod.stops(depth, tin, r)
+    }
+    #[inline(always)]
+    fn count<C: Counters>(counters: &mut C, depth: u32, r: u8) {
         counters.visit(depth, r);
-        // As in the literal loop: at the stop depth, or where every ray finds
-        // the node no larger than its pixel, it counts as a leaf unread.
-        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
-        let read = depth < stop_depth && !(LOD && small == r);
-        let tn = if read { store.node(node) } else { Descriptor::default() };
-        if tn.is_leaf() {
-            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, e.planes, tin, e.tout, r);
-            s ^= done;
-            if s == 0 {
-                return;
-            }
-            continue;
-        }
-        if LOD && small != 0 {
-            seg.record(out, node, tin, small);
-            s ^= small;
-            r ^= small;
-            if s == 0 {
-                return;
-            }
-        }
-        if let Some(shape) =
-            if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
-        {
-            // Looked up here and again below rather than once above: hoisted,
-            // it changed the cube loop's register allocation (1.4 % more
-            // instructions for cubes, which never come here).
-            let resident = store.children_resident(tn.first_child);
-            let (hit, descend) = seg.record_parent::<L>(
-                out,
-                &shape,
-                &tn,
-                node,
-                resident,
-                e.planes,
-                half_of(depth),
-                tin,
-                e.tout,
-                r,
-            );
-            s ^= hit;
-            if s == 0 {
-                return;
-            }
-            r = descend;
-            if r == 0 {
-                continue;
-            }
-        }
-        let (halves, touched) = child_halves(seg, &e, r, flip);
-        let present = flip_bits(tn.child_mask, flip);
-        let resident = store.children_resident(tn.first_child);
-        let mut order = touched & present;
-        // Where every ray stops at the node's children, by the stop depth or
-        // by its level of detail (at the node's t_in already, so at each
-        // child's, which is no nearer: the footprint grows along the ray),
-        // each child is hit (as a cube, or tested for its shape) where the
-        // stack would pop it, without the push and the pop. That is 4 % of
-        // a frame's time with cubes and 2 % with planes (the framed dragon at
-        // 10 levels).
-        let stop =
-            depth + 1 == stop_depth || (LOD && depth + 1 < stop_depth && lod.stops(depth + 1, tin, r) == r);
-        if stop {
-            s = stop_children::<L, S, C>(
-                store, seg, &e, &tn, resident, order, flip, &halves, s, counters, out,
-            );
-            if s == 0 {
-                return;
-            }
-            continue;
-        }
-        // Back to front: ascending flipped index.
-        while order != 0 {
-            let i = order.trailing_zeros() as usize;
-            order &= order - 1;
-            let c = i ^ flip;
-            let (lo, hi, m) = halves.child(i);
-            if m == 0 {
-                continue;
-            }
-            stack.push(e.child(&tn, resident, c, lo, hi, m));
-        }
+    }
+    #[inline(always)]
+    fn record(&self, out: &mut [Hit; 8], node: u32, tin: f32x8, r: u8) {
+        Segments::record(self, out, node, tin, r)
+    }
+    #[inline(always)]
+    fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
+        &self,
+        store: &S,
+        read: bool,
+        out: &mut [Hit; 8],
+        node: u32,
+        leaf: &Descriptor,
+        depth: u32,
+        centre: [f32; 3],
+        tin: f32x8,
+        tout: f32x8,
+        r: u8,
+    ) -> u8 {
+        Segments::record_leaf::<L, S>(self, store, read, out, node, leaf, depth, centre, tin, tout, r)
+    }
+    #[inline(always)]
+    fn record_parent<L: LeafShape>(
+        &self,
+        out: &mut [Hit; 8],
+        shape: &L::Prepared,
+        tn: &Descriptor,
+        node: u32,
+        resident: bool,
+        centre: [f32; 3],
+        half: f32,
+        tin: f32x8,
+        tout: f32x8,
+        r: u8,
+    ) -> (u8, u8) {
+        Segments::record_parent::<L>(self, out, shape, tn, node, resident, centre, half, tin, tout, r)
+    }
+    #[inline(always)]
+    fn child_halves(&self, e: &Entry, r: u8, flip: usize) -> (ChildHalves, u8) {
+        child_halves(self, e, r, flip)
+    }
+    #[inline(always)]
+    fn child(halves: &ChildHalves, i: usize) -> (f32x8, f32x8, u8) {
+        halves.child(i)
     }
 }
 
@@ -329,7 +295,7 @@ fn child_halves(seg: &Segments, e: &Entry, r: u8, flip: usize) -> (ChildHalves, 
 /// The rays' halves of a node's three centre planes (index 1 the side they
 /// enter from, 0 the side they leave by), and per child, by flipped index,
 /// the rays that touch its sides.
-struct ChildHalves {
+pub(crate) struct ChildHalves {
     lo: [[f32x8; 2]; 3],
     hi: [[f32x8; 2]; 3],
     touch: u64,
@@ -347,65 +313,6 @@ impl ChildHalves {
         let tout = vmin(hi[0][bx], vmin(hi[1][by], hi[2][bz]));
         (tin, tout, (self.touch >> (8 * i)) as u8 & bits(tin.simd_le(tout)))
     }
-}
-
-/// A node's children at the stop depth, front to back (descending index with
-/// the direction bits flipped), each for the rays that enter it and have no
-/// hit yet: the visits the stack would make of them, in the order it would
-/// pop them, without pushing them. Returns the rays still without a hit.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn stop_children<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
-    store: &S,
-    seg: &Segments,
-    e: &Entry,
-    tn: &Descriptor,
-    resident: bool,
-    mut order: u8,
-    flip: usize,
-    halves: &ChildHalves,
-    mut s: u8,
-    counters: &mut C,
-    out: &mut [Hit; 8],
-) -> u8 {
-    // Shapes read the children's descriptors: one page look-up for all of
-    // them (framed dragon at 10 levels, plane leaves, one thread, side by
-    // side: 0.98x the time of a look-up per child).
-    let at = (!L::IS_CUBE && resident).then(|| store.siblings_at(tn.first_child));
-    while order != 0 {
-        let i = 7 - order.leading_zeros() as usize;
-        order ^= 1 << i;
-        let c = i ^ flip;
-        let (tin, tout, m) = halves.child(i);
-        let m = m & s;
-        if m == 0 {
-            continue;
-        }
-        let child = e.child(tn, resident, c, tin, tout, m);
-        counters.visit(child.depth, m);
-        // A shape needs the child's descriptor; cubes never read it.
-        let (read, leaf) = match at {
-            Some(at) => (true, store.sibling(at, child.node - tn.first_child)),
-            None => (false, Descriptor::default()),
-        };
-        let done = seg.record_leaf::<L, S>(
-            store,
-            read,
-            out,
-            child.node,
-            &leaf,
-            child.depth,
-            child.planes,
-            tin,
-            tout,
-            m,
-        );
-        s ^= done;
-        if s == 0 {
-            break;
-        }
-    }
-    s
 }
 
 /// Per child i, in byte i: the rays of `r` whose segments touch i's side of all

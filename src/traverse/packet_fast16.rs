@@ -1,7 +1,9 @@
-//! `packet-fast` on sixteen rays, a 4×4 pixel block: the shared-order loop of
-//! [`packet_fast`](super::packet_fast) (thesis 2.2, appendix A.1.3–A.1.5, without
-//! regrouping) with `f32x16` vectors and `u16` lane bitfields, for the primary
+//! `packet-fast` on sixteen rays, a 4×4 pixel block: the shared-order loop
+//! (`shared_order::trace_shared`, thesis 2.2, appendix A.1.3–A.1.5, without
+//! regrouping) on `f32x16` vectors and `u16` lane bitfields, for the primary
 //! rays of builds with AVX2 or AVX-512 ([`PacketFast::SIXTEEN`](super::Traversal::SIXTEEN)).
+//! This module holds what is sixteen lanes wide: the segments, a visit's
+//! plane tests and touch masks, and the lane loops' set-up.
 //!
 //! Why: the two 4×2 halves of a block share the nodes near the root (packets
 //! stay whole down to depth 5; README, "Where a visit's work goes"), so one
@@ -19,12 +21,11 @@
 //! ways along an axis are traced as two eight-ray packets.
 
 use super::leaf::{cell_span8, half_of, LeafShape};
-use super::packet::{Lanes, Segments, Stack, SHARED_STACK};
+use super::packet::{Entry, Lanes, Segments};
 use super::scalar::{lod_coef, STAND_IN};
-use super::shared_order::{flip_bits, scalar_lists};
+use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
 use super::simd::f32x8;
-use super::{Hit, RayPacket};
-use crate::geom::child_planes;
+use super::{Counters, Hit, NoCounters, RayPacket};
 use crate::octree::{Descriptor, NodeStore};
 use wide::{f32x16, u16x8};
 
@@ -75,7 +76,10 @@ struct Seg16 {
 impl Seg16 {
     #[inline(always)]
     fn new(s0: &Segments, s1: &Segments) -> Seg16 {
-        let j3 = |a: &[f32x8; 3], b: &[f32x8; 3]| [0, 1, 2].map(|k| join(a[k], b[k]));
+        // Not `array::map`: with the generic loop that map stopped being
+        // inlined with AVX-512 (its out-of-line copies took 6 % of a
+        // frame's samples).
+        let j3 = |a: &[f32x8; 3], b: &[f32x8; 3]| [join(a[0], b[0]), join(a[1], b[1]), join(a[2], b[2])];
         Seg16 {
             a: j3(&s0.a, &s1.a),
             d: j3(&s0.d, &s1.d),
@@ -203,28 +207,7 @@ impl Lod16 {
 }
 
 /// A stack entry for sixteen rays.
-#[derive(Clone, Copy)]
-struct E16 {
-    tin: F,
-    tout: F,
-    node: u32,
-    depth: u32,
-    planes: [f32; 3],
-    r: u16,
-}
-
-impl E16 {
-    /// [`Entry::child`](super::packet::Entry::child) for sixteen rays.
-    #[inline(always)]
-    fn child(&self, tn: &Descriptor, resident: bool, slot: usize, tin: F, tout: F, r: u16) -> E16 {
-        if resident {
-            let planes = child_planes(self.planes, self.depth, slot);
-            E16 { tin, tout, node: tn.child(slot), depth: self.depth + 1, planes, r }
-        } else {
-            E16 { tin, tout, node: self.node, depth: STAND_IN, planes: self.planes, r }
-        }
-    }
-}
+type E16 = Entry<F, u16>;
 
 /// [`Traversal::trace16`](super::Traversal::trace16) of `packet-fast`: `top` is
 /// lanes 0–7 (pixel rows y and y + 1 of the block), `bottom` lanes 8–15 (rows
@@ -286,7 +269,7 @@ fn shared_order16(seg: &Seg16) -> Option<usize> {
     Some(flip)
 }
 
-/// `packet_fast::trace_shared` on sixteen lanes, step for step.
+/// The shared-order loop on sixteen lanes.
 #[inline(never)]
 fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized>(
     store: &S,
@@ -296,133 +279,78 @@ fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized>(
     stop_depth: u32,
     out: &mut [Hit; 16],
 ) {
-    let mut s = seg.hit_root;
-    let mut stack: Stack<E16, SHARED_STACK> = Stack::new();
-    stack.push(E16 { tin: seg.start, tout: F::ONE, node: 0, depth: 0, planes: [0.0; 3], r: s });
-    while let Some(e) = stack.pop() {
-        let E16 { tin, node, depth, .. } = e;
-        let mut r = e.r & s;
-        if r == 0 {
-            continue;
-        }
-        let small = if LOD && depth < stop_depth { lod.stops(depth, tin, r) } else { 0 };
-        let read = depth < stop_depth && !(LOD && small == r);
-        let tn = if read { store.node(node) } else { Descriptor::default() };
-        if tn.is_leaf() {
-            let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, e.planes, tin, e.tout, r);
-            s ^= done;
-            if s == 0 {
-                return;
-            }
-            continue;
-        }
-        if LOD && small != 0 {
-            seg.record(out, node, tin, small);
-            s ^= small;
-            r ^= small;
-            if s == 0 {
-                return;
-            }
-        }
-        if let Some(shape) =
-            if L::PARENTS { L::parent(store, node, &tn, e.planes, half_of(depth)) } else { None }
-        {
-            let resident = store.children_resident(tn.first_child);
-            let (hit, descend) = seg.record_parent::<L>(
-                out,
-                &shape,
-                &tn,
-                node,
-                resident,
-                e.planes,
-                half_of(depth),
-                tin,
-                e.tout,
-                r,
-            );
-            s ^= hit;
-            if s == 0 {
-                return;
-            }
-            r = descend;
-            if r == 0 {
-                continue;
-            }
-        }
-        let (halves, touched) = child_halves16(seg, &e, r, flip);
-        let present = flip_bits(tn.child_mask, flip);
-        let resident = store.children_resident(tn.first_child);
-        let mut order = touched & present;
-        let stop =
-            depth + 1 == stop_depth || (LOD && depth + 1 < stop_depth && lod.stops(depth + 1, tin, r) == r);
-        if stop {
-            s = stop_children16::<L, S>(store, seg, &e, &tn, resident, order, flip, &halves, s, out);
-            if s == 0 {
-                return;
-            }
-            continue;
-        }
-        while order != 0 {
-            let i = order.trailing_zeros() as usize;
-            order &= order - 1;
-            let c = i ^ flip;
-            let (lo, hi, m) = halves.child(i);
-            if m == 0 {
-                continue;
-            }
-            stack.push(e.child(&tn, resident, c, lo, hi, m));
-        }
-    }
+    trace_shared::<Seg16, L, LOD, S, _>(store, seg, lod, flip, stop_depth, &mut NoCounters, out)
 }
 
-/// `packet_fast::stop_children` on sixteen lanes.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn stop_children16<L: LeafShape, S: NodeStore + ?Sized>(
-    store: &S,
-    seg: &Seg16,
-    e: &E16,
-    tn: &Descriptor,
-    resident: bool,
-    mut order: u8,
-    flip: usize,
-    halves: &Halves16,
-    mut s: u16,
-    out: &mut [Hit; 16],
-) -> u16 {
-    let at = (!L::IS_CUBE && resident).then(|| store.siblings_at(tn.first_child));
-    while order != 0 {
-        let i = 7 - order.leading_zeros() as usize;
-        order ^= 1 << i;
-        let c = i ^ flip;
-        let (tin, tout, m) = halves.child(i);
-        let m = m & s;
-        if m == 0 {
-            continue;
-        }
-        let child = e.child(tn, resident, c, tin, tout, m);
-        let (read, leaf) = match at {
-            Some(at) => (true, store.sibling(at, child.node - tn.first_child)),
-            None => (false, Descriptor::default()),
-        };
-        let done = seg.record_leaf::<L, S>(
-            store,
-            read,
-            out,
-            child.node,
-            &leaf,
-            child.depth,
-            child.planes,
-            tin,
-            tout,
-            m,
-        );
-        s ^= done;
-        if s == 0 {
-            break;
-        }
+impl SharedPacket for Seg16 {
+    type V = F;
+    type M = u16;
+    type Lod = Lod16;
+    type Halves = Halves16;
+    type Out = [Hit; 16];
+
+    #[inline(always)]
+    fn hit_root(&self) -> u16 {
+        self.hit_root
     }
-    s
+    #[inline(always)]
+    fn root(&self, r: u16) -> E16 {
+        E16 { tin: self.start, tout: F::ONE, node: 0, depth: 0, planes: [0.0; 3], r }
+    }
+    #[inline(always)]
+    fn lod_stops(lod: &Lod16, depth: u32, tin: F, r: u16) -> u16 {
+        lod.stops(depth, tin, r)
+    }
+    /// Sixteen-ray packets count nothing (`Counters::COUNTS`: the frame loop
+    /// takes them only then); a counter here would not compile.
+    #[inline(always)]
+    fn count<C: Counters>(_: &mut C, _: u32, _: u16) {
+        const { assert!(!C::COUNTS, "sixteen-ray packets count nothing") }
+    }
+    #[inline(always)]
+    fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, r: u16) {
+        Seg16::record(self, out, node, tin, r)
+    }
+    #[inline(always)]
+    fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
+        &self,
+        store: &S,
+        read: bool,
+        out: &mut [Hit; 16],
+        node: u32,
+        leaf: &Descriptor,
+        depth: u32,
+        centre: [f32; 3],
+        tin: F,
+        tout: F,
+        r: u16,
+    ) -> u16 {
+        Seg16::record_leaf::<L, S>(self, store, read, out, node, leaf, depth, centre, tin, tout, r)
+    }
+    #[inline(always)]
+    fn record_parent<L: LeafShape>(
+        &self,
+        out: &mut [Hit; 16],
+        shape: &L::Prepared,
+        tn: &Descriptor,
+        node: u32,
+        resident: bool,
+        centre: [f32; 3],
+        half: f32,
+        tin: F,
+        tout: F,
+        r: u16,
+    ) -> (u16, u16) {
+        Seg16::record_parent::<L>(self, out, shape, tn, node, resident, centre, half, tin, tout, r)
+    }
+    #[inline(always)]
+    fn child_halves(&self, e: &E16, r: u16, flip: usize) -> (Halves16, u8) {
+        child_halves16(self, e, r, flip)
+    }
+    #[inline(always)]
+    fn child(halves: &Halves16, i: usize) -> (F, F, u16) {
+        halves.child(i)
+    }
 }
 
 /// `packet_fast::ChildHalves` on sixteen lanes.
@@ -451,14 +379,15 @@ fn child_halves16(seg: &Seg16, e: &E16, r: u16, flip: usize) -> (Halves16, u8) {
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;
-    let down = [4, 2, 1].map(|bit| if flip & bit != 0 { 0xffffu16 } else { 0 });
-    let [px, py, pz] = planes.map(F::splat);
+    let down_of = |bit: usize| if flip & bit != 0 { 0xffffu16 } else { 0 };
+    let down = [down_of(4), down_of(2), down_of(1)];
+    let [px, py, pz] = [F::splat(planes[0]), F::splat(planes[1]), F::splat(planes[2])];
     let (lin_x, lin_y, lin_z) =
         ((ax + tin * dx).simd_lt(px), (ay + tin * dy).simd_lt(py), (az + tin * dz).simd_lt(pz));
     let (lout_x, lout_y, lout_z) =
         ((ax + tout * dx).simd_lt(px), (ay + tout * dy).simd_lt(py), (az + tout * dz).simd_lt(pz));
-    let [bin_x, bin_y, bin_z] = [lin_x, lin_y, lin_z].map(bits16);
-    let [bout_x, bout_y, bout_z] = [lout_x, lout_y, lout_z].map(bits16);
+    let [bin_x, bin_y, bin_z] = [bits16(lin_x), bits16(lin_y), bits16(lin_z)];
+    let [bout_x, bout_y, bout_z] = [bits16(lout_x), bits16(lout_y), bits16(lout_z)];
     let cross = |plane: F, a: F, inv: F| ((plane - a) * inv).fast_max(tin).fast_min(tout);
     let (tx, ty, tz) = (cross(px, ax, ix), cross(py, ay, iy), cross(pz, az, iz));
     let sides = |bin: u16, bout: u16, f: u16| {
