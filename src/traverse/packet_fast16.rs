@@ -91,17 +91,6 @@ impl Seg16 {
         }
     }
 
-    /// [`Segments::record`] on sixteen lanes.
-    #[inline(always)]
-    fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, mut r: u16) {
-        let t = tin.to_array();
-        while r != 0 {
-            let k = r.trailing_zeros() as usize;
-            r &= r - 1;
-            out[k] = Hit { node, t: self.t0[k] + t[k] * self.len[k] };
-        }
-    }
-
     /// Lane `k`'s segment origin and direction.
     #[inline(always)]
     fn ray(&self, k: usize) -> ([f32; 3], [f32; 3]) {
@@ -110,78 +99,6 @@ impl Seg16 {
             [lane16(&a[0], k), lane16(&a[1], k), lane16(&a[2], k)],
             [lane16(&d[0], k), lane16(&d[1], k), lane16(&d[2], k)],
         )
-    }
-
-    /// [`Segments::record_leaf`] on sixteen lanes.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
-        &self,
-        store: &S,
-        read: bool,
-        out: &mut [Hit; 16],
-        node: u32,
-        leaf: &Descriptor,
-        depth: u32,
-        centre: [f32; 3],
-        tin: F,
-        tout: F,
-        r: u16,
-    ) -> u16 {
-        if L::IS_CUBE || depth == STAND_IN {
-            self.record(out, node, tin, r);
-            return r;
-        }
-        let leaf = &if read { *leaf } else { store.node(node) };
-        if !leaf.is_leaf() {
-            self.record(out, node, tin, r);
-            return r;
-        }
-        let shape = L::prepare(leaf, centre, half_of(depth));
-        let (ti, to) = (tin.to_array(), tout.to_array());
-        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
-        lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u16
-    }
-
-    /// [`Segments::record_parent`] on sixteen lanes: the rays that hit the
-    /// parent slab `shape`, recorded, and those that walk its children.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn record_parent<L: LeafShape>(
-        &self,
-        out: &mut [Hit; 16],
-        shape: &L::Prepared,
-        tn: &Descriptor,
-        node: u32,
-        resident: bool,
-        centre: [f32; 3],
-        half: f32,
-        tin: F,
-        tout: F,
-        r: u16,
-    ) -> (u16, u16) {
-        let mut ti = tin.to_array();
-        // Where a ray starts inside the node, its t_in from the node's faces,
-        // as the eight-ray loop takes it (`cell_span8` on each half).
-        let mut started = r & bits16(tin.simd_eq(self.start));
-        if started != 0 {
-            let half3 = |v: &[F; 3], h: usize| [0, 1, 2].map(|k| split(v[k])[h]);
-            let faces = [0, 1].map(|h| {
-                cell_span8(&half3(&self.a, h), &half3(&self.d, h), &half3(&self.inv, h), centre, half)
-                    .0
-                    .to_array()
-            });
-            while started != 0 {
-                let k = started.trailing_zeros() as usize;
-                started &= started - 1;
-                ti[k] = faces[k >> 3][k & 7];
-            }
-        }
-        let to = tout.to_array();
-        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
-        let node_of = (tn, node, resident, centre);
-        let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
-        (hit as u16, descend as u16)
     }
 }
 
@@ -308,9 +225,15 @@ impl SharedPacket for Seg16 {
         const { assert!(!C::COUNTS, "sixteen-ray packets count nothing") }
     }
     #[inline(always)]
-    fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, r: u16) {
-        Seg16::record(self, out, node, tin, r)
+    fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, mut r: u16) {
+        let t = tin.to_array();
+        while r != 0 {
+            let k = r.trailing_zeros() as usize;
+            r &= r - 1;
+            out[k] = Hit { node, t: self.t0[k] + t[k] * self.len[k] };
+        }
     }
+
     #[inline(always)]
     fn record_leaf<L: LeafShape, S: NodeStore + ?Sized>(
         &self,
@@ -325,8 +248,21 @@ impl SharedPacket for Seg16 {
         tout: F,
         r: u16,
     ) -> u16 {
-        Seg16::record_leaf::<L, S>(self, store, read, out, node, leaf, depth, centre, tin, tout, r)
+        if L::IS_CUBE || depth == STAND_IN {
+            self.record(out, node, tin, r);
+            return r;
+        }
+        let leaf = &if read { *leaf } else { store.node(node) };
+        if !leaf.is_leaf() {
+            self.record(out, node, tin, r);
+            return r;
+        }
+        let shape = L::prepare(leaf, centre, half_of(depth));
+        let (ti, to) = (tin.to_array(), tout.to_array());
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u16
     }
+
     #[inline(always)]
     fn record_parent<L: LeafShape>(
         &self,
@@ -341,7 +277,28 @@ impl SharedPacket for Seg16 {
         tout: F,
         r: u16,
     ) -> (u16, u16) {
-        Seg16::record_parent::<L>(self, out, shape, tn, node, resident, centre, half, tin, tout, r)
+        let mut ti = tin.to_array();
+        // Where a ray starts inside the node, its t_in from the node's faces,
+        // as the eight-ray loop takes it (`cell_span8` on each half).
+        let mut started = r & bits16(tin.simd_eq(self.start));
+        if started != 0 {
+            let half3 = |v: &[F; 3], h: usize| [0, 1, 2].map(|k| split(v[k])[h]);
+            let faces = [0, 1].map(|h| {
+                cell_span8(&half3(&self.a, h), &half3(&self.d, h), &half3(&self.inv, h), centre, half)
+                    .0
+                    .to_array()
+            });
+            while started != 0 {
+                let k = started.trailing_zeros() as usize;
+                started &= started - 1;
+                ti[k] = faces[k >> 3][k & 7];
+            }
+        }
+        let to = tout.to_array();
+        let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        let node_of = (tn, node, resident, centre);
+        let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
+        (hit as u16, descend as u16)
     }
     #[inline(always)]
     fn child_halves(&self, e: &E16, r: u16, flip: usize) -> (Halves16, u8) {
