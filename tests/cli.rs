@@ -61,7 +61,7 @@ fn default_render_draws_the_bundled_model() {
     // The default traversal, in the packets this build casts (16 rays with
     // AVX2 or AVX-512, else 8).
     assert_eq!(j["algo"], "packet-fast");
-    let width = svocast::traverse::Algo::PacketFast.packet_rays(false);
+    let width = svocast::traverse::Algo::PacketFast.packet_rays();
     assert!(width == 8 || width == 16);
     assert_eq!(j["packet_rays"], width);
     let hits = j["hit_pixels"].as_u64().unwrap();
@@ -705,8 +705,13 @@ fn stats_count_visits_by_depth_the_same_for_scalar_and_packets() {
             ["render", "-o", s(&png), "--width", "96", "--height", "64", "--algo", algo, "--stats", "--json"];
         let j = json_last(&ok(&svocast(&args)));
         let rows: Vec<serde_json::Value> = serde_json::from_value(j["visits_by_depth"].clone()).unwrap();
-        // Counting traces eight-ray packets, the counters' unit.
-        assert_eq!(j["packet_rays"], if algo == "scalar" { 1 } else { 8 }, "{algo}");
+        // Counted frames cast the packets uncounted ones do.
+        let packets = match algo {
+            "scalar" => 1,
+            "packet" => 8,
+            _ => svocast::traverse::Algo::PacketFast.packet_rays(),
+        };
+        assert_eq!(j["packet_rays"], packets, "{algo}");
         assert!(rows.len() > 3, "{algo}: a few depths visited: {j}");
         assert_eq!(rows[0]["depth"], 0, "{algo}: the root first: {j}");
         let lanes: u64 = rows.iter().map(|r| r["active_lanes"].as_u64().unwrap()).sum();

@@ -388,7 +388,7 @@ fn render<S: NodeStore>(
         rays,
         algo.name(),
         leaf.name(),
-        match algo.packet_rays(targets.cost) {
+        match algo.packet_rays() {
             1 => String::new(),
             n => format!(", {n}-ray packets"),
         },
@@ -460,7 +460,7 @@ fn render<S: NodeStore>(
             "eye": camera.eye.to_array(), "target": camera.target.to_array(),
             "store": store_kind, "depth_target": !frame.depth.is_empty(), "load_s": load_s,
             "beam": targets.beam, "warmup_s": warm_s, "warmup_frames": warm_frames,
-            "packet_rays": algo.packet_rays(targets.cost),
+            "packet_rays": algo.packet_rays(),
         });
         if a.stats {
             for (k, v) in traversal_stats(&frame, a.width, a.height) {

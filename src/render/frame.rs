@@ -244,15 +244,16 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
     frame.lanes = lanes;
 }
 
-/// A counter that also records per-pixel visits for one packet.
+/// A counter that also records per-pixel visits for one packet (of eight
+/// rays or sixteen).
 struct PixelCounters<'a, C: Counters> {
     inner: &'a mut C,
-    lanes: [u32; 8],
+    lanes: [u32; 16],
     on: bool,
 }
 impl<C: Counters> Counters for PixelCounters<'_, C> {
     #[inline(always)]
-    fn visit(&mut self, depth: u32, lanes: u8) {
+    fn visit(&mut self, depth: u32, lanes: u16) {
         self.inner.visit(depth, lanes);
         if self.on {
             for (k, c) in self.lanes.iter_mut().enumerate() {
@@ -289,24 +290,23 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         } else {
             0.0
         };
-        if T::SIXTEEN && !C::COUNTS {
-            trace_block16::<T, L, S>(
+        if T::SIXTEEN {
+            let span = (y0, block_x, block_x1);
+            trace_block16::<T, L, S, C>(
                 store,
                 camera,
                 (stop_depth, lod),
                 near,
-                y0,
-                block_x,
-                block_x1,
-                index,
-                depth,
+                span,
+                (index, depth, cost),
+                counters,
             );
             continue;
         }
         for by in (0..rows).step_by(2) {
             for bx in (block_x..block_x1).step_by(4) {
                 let rays = packet_4x2(camera, lod, (bx, by), y0, rows);
-                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 8], on: !cost.is_empty() };
+                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16], on: !cost.is_empty() };
                 let hits = if beam {
                     T::trace_from::<L, S, _>(store, &rays, near, stop_depth, &mut pc)
                 } else {
@@ -321,27 +321,39 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 
 /// The primary rays of one beam block (columns `block_x..block_x1` of the
 /// tile at row `y0`) in 4×4 packets, each starting at `near`: the frame loop
-/// of a [`Traversal::SIXTEEN`] traversal where nothing is counted. The rays
-/// of each 4×2 half are the eight-ray loop's, so the hits are the same.
-#[allow(clippy::too_many_arguments)]
-fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
+/// of a [`Traversal::SIXTEEN`] traversal. The rays of each 4×2 half are the
+/// eight-ray loop's, so the hits are the same, and so is each pixel's count
+/// of visits.
+// Kept out of the tile loop: inlined there, with its counted and uncounted
+// casts, the framed dragon at 10 levels took 1.013–1.032× the time (one
+// thread each, side by side, 4 rounds).
+#[inline(never)]
+fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     camera: &Camera,
     (stop_depth, lod): (u32, f32),
     near: f32,
-    y0: u32,
-    block_x: u32,
-    block_x1: u32,
-    index: &mut [u32],
-    depth: &mut [f32],
+    (y0, block_x, block_x1): (u32, u32, u32),
+    (index, depth, cost): (&mut [u32], &mut [f32], &mut [u32]),
+    counters: &mut C,
 ) {
     let w = camera.width;
     let rows = (index.len() as u32) / w;
     let half = |bx: u32, by: u32| packet_4x2(camera, lod, (bx, by), y0, rows);
     for by in (0..rows).step_by(4) {
         for bx in (block_x..block_x1).step_by(4) {
-            let hits = T::trace16::<L, S>(store, &half(bx, by), &half(bx, by + 2), near, stop_depth);
-            put_hits(&hits, &[], (bx, by), w, (&mut *index, &mut *depth, &mut []));
+            let (top, bottom) = (half(bx, by), half(bx, by + 2));
+            // Per-pixel counts only for the cost view: a frame without one
+            // keeps its visit loop free of them.
+            if cost.is_empty() {
+                let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut *counters);
+                put_hits(&hits, &[], (bx, by), w, (&mut *index, &mut *depth, &mut []));
+            } else {
+                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16], on: true };
+                let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut pc);
+                let lanes = pc.lanes;
+                put_hits(&hits, &lanes, (bx, by), w, (&mut *index, &mut *depth, &mut *cost));
+            }
         }
     }
 }

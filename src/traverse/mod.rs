@@ -107,27 +107,26 @@ impl SecondaryPacket {
 /// The no-op [`NoCounters`] compiles away, so uncounted renders pay nothing.
 pub trait Counters {
     /// A node at `depth` (the root's is 0; a stand-in's `u32::MAX`)
-    /// was popped and processed for the rays in `lanes`.
-    fn visit(&mut self, depth: u32, lanes: u8);
+    /// was popped and processed for the rays in `lanes` (bit k: lane k of a
+    /// packet of eight rays, or of sixteen in [`Traversal::trace16`]).
+    fn visit(&mut self, depth: u32, lanes: u16);
     /// A packet split into another sub-packet while regrouping.
     fn split(&mut self) {}
-    /// Whether anything is counted: where nothing is, the frame loop may
-    /// take a traversal's [`Traversal::trace16`] (which counts nothing).
-    const COUNTS: bool = true;
 }
 
 /// Counts nothing.
 pub struct NoCounters;
 impl Counters for NoCounters {
     #[inline(always)]
-    fn visit(&mut self, _depth: u32, _lanes: u8) {}
-    const COUNTS: bool = false;
+    fn visit(&mut self, _depth: u32, _lanes: u16) {}
 }
 
 /// Node visits per lane and packet-level totals.
 #[derive(Clone, Debug, Default)]
 pub struct LaneCounters {
-    pub per_lane: [u32; 8],
+    /// Visits per lane (sixteen for [`Traversal::trace16`]'s packets; the
+    /// last eight stay 0 for eight-ray ones).
+    pub per_lane: [u32; 16],
     /// Node visits (a packet visit counts once however many lanes take part).
     pub visits: u64,
     /// Sum over visits of the number of active lanes.
@@ -168,7 +167,7 @@ impl LaneCounters {
 
 impl Counters for LaneCounters {
     #[inline]
-    fn visit(&mut self, depth: u32, lanes: u8) {
+    fn visit(&mut self, depth: u32, lanes: u16) {
         self.visits += 1;
         self.active_lanes += lanes.count_ones() as u64;
         for (k, c) in self.per_lane.iter_mut().enumerate() {
@@ -279,40 +278,60 @@ pub trait Traversal: Sync {
     }
 
     /// Whether [`Traversal::trace16`] is a kernel of its own, which the frame
-    /// loop then casts primary rays with in 4×4 blocks where nothing is
-    /// counted: `packet-fast` in builds with AVX2 or AVX-512, where the
-    /// visits two 4×2 halves share pay for sixteen lanes ([`packet_fast16`]).
+    /// loop then casts primary rays with in 4×4 blocks: `packet-fast` in
+    /// builds with AVX2 or AVX-512, where the visits two 4×2 halves share
+    /// pay for sixteen lanes ([`packet_fast16`]).
     const SIXTEEN: bool = false;
 
     /// Sixteen primary rays, a 4×4 pixel block as its two 4×2 halves `top`
     /// (lanes 0–7) and `bottom` (8–15), sharing one origin and level of
     /// detail, each starting at `near` as [`Traversal::trace_from`] does
     /// (at most 0: from the root's entry, as [`Traversal::trace_shaped`]).
-    /// The hits are, half for half, those of [`Traversal::trace_from`].
+    /// The hits are, half for half, those of [`Traversal::trace_from`]; so
+    /// are each lane's visits (the bottom half's in lanes 8–15).
     #[inline]
-    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         top: &RayPacket,
         bottom: &RayPacket,
         near: f32,
         stop_depth: u32,
+        counters: &mut C,
     ) -> [Hit; 16] {
-        trace_halves::<Self, L, S>(store, top, bottom, near, stop_depth)
+        trace_halves::<Self, L, S, C>(store, top, bottom, near, stop_depth, counters)
     }
 }
 
 /// [`Traversal::trace16`] as two eight-ray packets.
-pub(crate) fn trace_halves<T: Traversal + ?Sized, L: LeafShape, S: NodeStore + ?Sized>(
+pub(crate) fn trace_halves<T: Traversal + ?Sized, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     top: &RayPacket,
     bottom: &RayPacket,
     near: f32,
     stop_depth: u32,
+    counters: &mut C,
 ) -> [Hit; 16] {
     let mut out = [Hit::MISS; 16];
-    out[..8].copy_from_slice(&T::trace_from::<L, S, _>(store, top, near, stop_depth, &mut NoCounters));
-    out[8..].copy_from_slice(&T::trace_from::<L, S, _>(store, bottom, near, stop_depth, &mut NoCounters));
+    out[..8].copy_from_slice(&T::trace_from::<L, S, _>(store, top, near, stop_depth, counters));
+    let bottom_lanes = &mut BottomHalf { inner: counters };
+    out[8..].copy_from_slice(&T::trace_from::<L, S, _>(store, bottom, near, stop_depth, bottom_lanes));
     out
+}
+
+/// Credits an eight-ray packet's visits to lanes 8–15 of a sixteen-ray one.
+struct BottomHalf<'a, C: Counters> {
+    inner: &'a mut C,
+}
+
+impl<C: Counters> Counters for BottomHalf<'_, C> {
+    #[inline(always)]
+    fn visit(&mut self, depth: u32, lanes: u16) {
+        self.inner.visit(depth, lanes << 8);
+    }
+    #[inline(always)]
+    fn split(&mut self) {
+        self.inner.split();
+    }
 }
 
 /// The traversals `--algo` can name.
@@ -345,13 +364,11 @@ impl Algo {
     }
 
     /// How many primary rays one cast of this traversal takes in this build:
-    /// 16 for `packet-fast` where its 4×4 blocks run ([`Traversal::SIXTEEN`])
-    /// unless the frame is `counted` (`--stats`, the cost view: eight-ray
-    /// packets, the counters' unit), 8 for the packet traversals, 1 for the
-    /// per-ray ones.
-    pub fn packet_rays(self, counted: bool) -> u32 {
+    /// 16 for `packet-fast` where its 4×4 blocks run ([`Traversal::SIXTEEN`]),
+    /// counted or not, 8 for the packet traversals, 1 for the per-ray ones.
+    pub fn packet_rays(self) -> u32 {
         match self {
-            Algo::PacketFast if packet_fast::PacketFast::SIXTEEN && !counted => 16,
+            Algo::PacketFast if packet_fast::PacketFast::SIXTEEN => 16,
             Algo::PacketFast | Algo::Packet => 8,
             Algo::Scalar | Algo::Esvo => 1,
         }
@@ -445,12 +462,12 @@ pub(crate) fn each_secondary_lane<C: Counters>(
 /// Credits a single ray's visits to its lane of the packet.
 pub(crate) struct LaneOf<'a, C: Counters> {
     inner: &'a mut C,
-    lane: u8,
+    lane: u16,
 }
 
 impl<C: Counters> Counters for LaneOf<'_, C> {
     #[inline(always)]
-    fn visit(&mut self, depth: u32, _lanes: u8) {
+    fn visit(&mut self, depth: u32, _lanes: u16) {
         self.inner.visit(depth, self.lane);
     }
 }
@@ -591,7 +608,10 @@ mod counter_tests {
         assert_eq!(rows[DEPTH_ROWS - 1], DepthCount { visits: 1, active_lanes: 1 });
         assert_eq!((a.visits, a.active_lanes), (5, 14));
         assert_eq!(rows.iter().map(|r| r.visits).sum::<u64>(), a.visits);
-        assert_eq!(a.per_lane, [4, 3, 2, 1, 1, 1, 1, 1]);
+        assert_eq!(a.per_lane, [4, 3, 2, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0]);
+        // Sixteen-ray packets' lanes 8-15.
+        a.visit(5, 0x8100);
+        assert_eq!((a.per_lane[8], a.per_lane[15], a.per_depth[5].active_lanes), (1, 1, 2));
     }
 
     const MAX_DEPTH_ROW: usize = crate::util::morton::MAX_LEVELS as usize;

@@ -474,7 +474,7 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
         if r == 0 {
             continue;
         }
-        counters.visit(depth, r);
+        counters.visit(depth, r as u16);
         // At the stop depth (a stand-in's is past every one), or where every
         // ray finds the node no larger than its pixel, the node is not read:
         // it counts as a leaf.

@@ -84,15 +84,18 @@ impl Traversal for PacketFast {
 
     const SIXTEEN: bool = cfg!(target_feature = "avx2");
 
-    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         top: &RayPacket,
         bottom: &RayPacket,
         near: f32,
         stop_depth: u32,
+        counters: &mut C,
     ) -> [Hit; 16] {
-        super::packet_fast16::trace16::<L, S>(store, top, bottom, near, stop_depth)
-            .unwrap_or_else(|| trace_halves::<Self, L, S>(store, top, bottom, near, stop_depth))
+        match super::packet_fast16::trace16::<L, S, C>(store, top, bottom, near, stop_depth, counters) {
+            Some(hits) => hits,
+            None => trace_halves::<Self, L, S, C>(store, top, bottom, near, stop_depth, counters),
+        }
     }
 }
 
@@ -175,7 +178,7 @@ impl SharedPacket for Segments {
     }
     #[inline(always)]
     fn count<C: Counters>(counters: &mut C, depth: u32, r: u8) {
-        counters.visit(depth, r);
+        counters.visit(depth, r as u16);
     }
     #[inline(always)]
     fn record(&self, out: &mut [Hit; 8], node: u32, tin: f32x8, r: u8) {

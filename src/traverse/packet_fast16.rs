@@ -25,7 +25,7 @@ use super::packet::{Entry, Lanes, Segments};
 use super::scalar::{lod_coef, STAND_IN};
 use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
 use super::simd::f32x8;
-use super::{Counters, Hit, NoCounters, RayPacket};
+use super::{Counters, Hit, RayPacket};
 use crate::octree::{Descriptor, NodeStore};
 use wide::{f32x16, u16x8};
 
@@ -133,12 +133,13 @@ type E16 = Entry<F, u16>;
 /// from the root's entry, as `trace_shaped`). `None` where the rays move both
 /// ways along an axis: no one child order, so the caller traces the halves.
 #[inline(never)]
-pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     top: &RayPacket,
     bottom: &RayPacket,
     near: f32,
     stop_depth: u32,
+    counters: &mut C,
 ) -> Option<[Hit; 16]> {
     let mut out = [Hit::MISS; 16];
     if store.is_empty() {
@@ -154,16 +155,10 @@ pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
     }
     let flip = shared_order16(&seg)?;
     if top.lod > 0.0 {
-        trace_shared16::<L, true, S>(
-            store,
-            &seg,
-            &Lod16::new(store, &seg, top.lod),
-            flip,
-            stop_depth,
-            &mut out,
-        );
+        let lod = Lod16::new(store, &seg, top.lod);
+        trace_shared16::<L, true, S, C>(store, &seg, &lod, flip, stop_depth, counters, &mut out);
     } else {
-        trace_shared16::<L, false, S>(store, &seg, &Lod16::OFF, flip, stop_depth, &mut out);
+        trace_shared16::<L, false, S, C>(store, &seg, &Lod16::OFF, flip, stop_depth, counters, &mut out);
     }
     Some(out)
 }
@@ -188,15 +183,16 @@ fn shared_order16(seg: &Seg16) -> Option<usize> {
 
 /// The shared-order loop on sixteen lanes.
 #[inline(never)]
-fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized>(
+fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
     seg: &Seg16,
     lod: &Lod16,
     flip: usize,
     stop_depth: u32,
+    counters: &mut C,
     out: &mut [Hit; 16],
 ) {
-    trace_shared::<Seg16, L, LOD, S, _>(store, seg, lod, flip, stop_depth, &mut NoCounters, out)
+    trace_shared::<Seg16, L, LOD, S, C>(store, seg, lod, flip, stop_depth, counters, out)
 }
 
 impl SharedPacket for Seg16 {
@@ -218,11 +214,9 @@ impl SharedPacket for Seg16 {
     fn lod_stops(lod: &Lod16, depth: u32, tin: F, r: u16) -> u16 {
         lod.stops(depth, tin, r)
     }
-    /// Sixteen-ray packets count nothing (`Counters::COUNTS`: the frame loop
-    /// takes them only then); a counter here would not compile.
     #[inline(always)]
-    fn count<C: Counters>(_: &mut C, _: u32, _: u16) {
-        const { assert!(!C::COUNTS, "sixteen-ray packets count nothing") }
+    fn count<C: Counters>(counters: &mut C, depth: u32, r: u16) {
+        counters.visit(depth, r);
     }
     #[inline(always)]
     fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, mut r: u16) {
@@ -431,7 +425,8 @@ mod tests {
         );
     }
 
-    /// Sixteen lanes against the scalar traversal on each half, bit for bit.
+    /// Sixteen lanes against the scalar traversal on each half, bit for bit,
+    /// and each lane's visits, depth by depth, against the scalar ray's.
     fn assert_same16<L: LeafShape>(
         t: &(impl NodeStore + ?Sized),
         top: &RayPacket,
@@ -439,7 +434,8 @@ mod tests {
         near: f32,
         stop: u32,
     ) {
-        let got = PacketFast::trace16::<L, _>(t, top, bottom, near, stop);
+        let mut counted = LaneCounters::default();
+        let got = PacketFast::trace16::<L, _, _>(t, top, bottom, near, stop, &mut counted);
         let seg = Seg16::new(&Segments::new(t, top), &Segments::new(t, bottom));
         SEEN.with(|c| {
             let mut c = c.get();
@@ -448,12 +444,23 @@ mod tests {
             c.2 += got.iter().filter(|h| h.is_hit()).count() as u64;
             SEEN.set(c)
         });
+        let mut scalar_depths = [0u64; crate::traverse::DEPTH_ROWS];
         for (h, rays) in [top, bottom].into_iter().enumerate() {
+            let mut cs = LaneCounters::default();
             let want = if near > 0.0 {
-                Scalar::trace_from::<L, _, _>(t, rays, near, stop, &mut LaneCounters::default())
+                Scalar::trace_from::<L, _, _>(t, rays, near, stop, &mut cs)
             } else {
-                Scalar::trace_shaped::<L, _, _>(t, rays, stop, &mut LaneCounters::default())
+                Scalar::trace_shaped::<L, _, _>(t, rays, stop, &mut cs)
             };
+            assert_eq!(
+                cs.per_lane[..8],
+                counted.per_lane[8 * h..8 * h + 8],
+                "{}: visits per lane of half {h} of {rays:?}, near {near}, stop {stop}",
+                L::NAME
+            );
+            for (a, d) in scalar_depths.iter_mut().zip(&cs.per_depth) {
+                *a += d.active_lanes;
+            }
             for k in 0..8 {
                 let g = got[8 * h + k];
                 assert!(
@@ -464,6 +471,8 @@ mod tests {
                 );
             }
         }
+        let depths = counted.per_depth.map(|d| d.active_lanes);
+        assert_eq!(scalar_depths, depths, "{}: ray visits by depth of {top:?} and {bottom:?}", L::NAME);
     }
 
     /// Two hard packets (axis-parallel rays, rays in splitting planes,

@@ -229,14 +229,15 @@ impl Traversal for Sixteen {
     ) -> [Hit; 8] {
         PacketFast::trace_secondary::<S, C>(store, rays, stop_depth, counters)
     }
-    fn trace16<L: LeafShape, S: NodeStore + ?Sized>(
+    fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         store: &S,
         top: &RayPacket,
         bottom: &RayPacket,
         near: f32,
         stop_depth: u32,
+        counters: &mut C,
     ) -> [Hit; 16] {
-        PacketFast::trace16::<L, S>(store, top, bottom, near, stop_depth)
+        PacketFast::trace16::<L, S, C>(store, top, bottom, near, stop_depth, counters)
     }
 }
 
