@@ -283,17 +283,10 @@ impl Segments {
         tout: f32x8,
         r: u8,
     ) -> u8 {
-        if L::IS_CUBE || depth == STAND_IN {
+        let Some(shape) = leaf_shape::<L, S>(store, read, node, leaf, depth, centre) else {
             self.record(out, node, tin, r);
             return r;
-        }
-        // At the stop depth only a leaf of the tree has a shape.
-        let leaf = &if read { *leaf } else { store.node(node) };
-        if !leaf.is_leaf() {
-            self.record(out, node, tin, r);
-            return r;
-        }
-        let shape = L::prepare(leaf, centre, half_of(depth));
+        };
         // Lane by lane from memory: most leaf visits test one or two lanes,
         // and storing all eight lanes of six vectors first cost more than the
         // test (callgrind, plane leaves on the 10-level dragon at 512×384:
@@ -344,6 +337,31 @@ impl Segments {
         let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
         (hit as u8, descend as u8)
     }
+}
+
+/// The shape the rays of a packet test at a node it takes as a leaf (the head
+/// of [`Segments::record_leaf`], and of its sixteen-lane twin): `None` for
+/// cubes, stand-ins and nodes stopped above the tree's leaves, which every
+/// ray of the visit hits where it enters. Unless `read`, the node's
+/// descriptor `leaf` is read from `store`.
+#[inline(always)]
+pub(crate) fn leaf_shape<L: LeafShape, S: NodeStore + ?Sized>(
+    store: &S,
+    read: bool,
+    node: u32,
+    leaf: &Descriptor,
+    depth: u32,
+    centre: [f32; 3],
+) -> Option<L::Prepared> {
+    if L::IS_CUBE || depth == STAND_IN {
+        return None;
+    }
+    // At the stop depth only a leaf of the tree has a shape.
+    let leaf = &if read { *leaf } else { store.node(node) };
+    if !leaf.is_leaf() {
+        return None;
+    }
+    Some(L::prepare(leaf, centre, half_of(depth)))
 }
 
 /// The per-lane scalars of a packet of `N` rays at one node: the world

@@ -21,8 +21,8 @@
 //! ways along an axis are traced as two eight-ray packets.
 
 use super::leaf::{cell_span8, half_of, LeafShape};
-use super::packet::{Entry, Lanes, Segments};
-use super::scalar::{lod_coef, STAND_IN};
+use super::packet::{leaf_shape, Entry, Lanes, Segments};
+use super::scalar::lod_coef;
 use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
 use super::simd::f32x8;
 use super::{Counters, Hit, RayPacket};
@@ -242,16 +242,10 @@ impl SharedPacket for Seg16 {
         tout: F,
         r: u16,
     ) -> u16 {
-        if L::IS_CUBE || depth == STAND_IN {
+        let Some(shape) = leaf_shape::<L, S>(store, read, node, leaf, depth, centre) else {
             self.record(out, node, tin, r);
             return r;
-        }
-        let leaf = &if read { *leaf } else { store.node(node) };
-        if !leaf.is_leaf() {
-            self.record(out, node, tin, r);
-            return r;
-        }
-        let shape = L::prepare(leaf, centre, half_of(depth));
+        };
         let (ti, to) = (tin.to_array(), tout.to_array());
         let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
         lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u16
