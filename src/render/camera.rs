@@ -81,20 +81,12 @@ impl Camera {
     /// bit for bit ([`Camera::ray_dirs_at`]).
     #[inline(always)]
     pub fn ray_dirs_4x2(&self, x0: u32, y0: u32) -> [Vec3; 8] {
-        // Loops rather than `array::map`s, which the compiler does not
-        // always inline here (one left out of line took 1 % of a frame).
-        let (mut px, mut py) = ([0.0f32; 8], [0.0f32; 8]);
-        for k in 0..8 {
-            px[k] = (x0 + (k as u32 & 3)) as f32;
-            py[k] = (y0 + (k as u32 >> 2)) as f32;
-        }
-        let [dx, dy, dz] = self.ray_dirs_at(f32x8::new(px), f32x8::new(py));
-        let (dx, dy, dz) = (dx.to_array(), dy.to_array(), dz.to_array());
-        let mut out = [Vec3::ZERO; 8];
-        for k in 0..8 {
-            out[k] = Vec3::new(dx[k], dy[k], dz[k]);
-        }
-        out
+        let pixel = |k: u32| ((x0 + (k & 3)) as f32, (y0 + (k >> 2)) as f32);
+        let lanes = [0, 1, 2, 3, 4, 5, 6, 7].map(pixel);
+        let [dx, dy, dz] = self
+            .ray_dirs_at(f32x8::new(lanes.map(|p| p.0)), f32x8::new(lanes.map(|p| p.1)))
+            .map(f32x8::to_array);
+        [0, 1, 2, 3, 4, 5, 6, 7].map(|k| Vec3::new(dx[k], dy[k], dz[k]))
     }
 
     /// [`Camera::ray_dir`] for eight pixels (lane k at (`x[k]`, `y[k]`),

@@ -324,9 +324,9 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 /// of a [`Traversal::SIXTEEN`] traversal. The rays of each 4×2 half are the
 /// eight-ray loop's, so the hits are the same, and so is each pixel's count
 /// of visits.
-// Kept out of the tile loop: inlined there, with its counted and uncounted
-// casts, the framed dragon at 10 levels took 1.013–1.032× the time (one
-// thread each, side by side, 4 rounds).
+// Kept out of the tile loop: inlined there it took 0.99–1.04× the time (the
+// framed dragon at 10 levels, one thread each, side by side, 4 rounds), and
+// with its counted and uncounted casts it makes that loop's code larger.
 #[inline(never)]
 fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     store: &S,
