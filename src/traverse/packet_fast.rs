@@ -32,7 +32,7 @@ use super::packet::{
     trace_literal, trace_packet, trace_packet_from, trace_packet_secondary, Entry, LodLines, PacketLoop,
     Segments,
 };
-use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
+use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
 use super::simd::{bits, f32x8, vmax, vmin};
 use super::{trace_halves, Counters, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::octree::{Descriptor, NodeStore};
@@ -136,25 +136,14 @@ fn trace_segments<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Count
     out
 }
 
-/// The child-index bits to flip so that descending index order is front to back
-/// for every ray (bit set = the rays move down that axis), or `None` when the
-/// rays move both ways along some axis. Zero components never cross a plane, so
-/// they do not constrain the order.
+/// [`flip_of`] the packet's rays.
 #[inline(always)]
 fn shared_order(seg: &Segments) -> Option<usize> {
-    let mut flip = 0;
-    for axis in 0..3 {
+    let moves = |axis: usize| {
         let d = seg.d[axis];
-        let down = bits(d.simd_lt(f32x8::ZERO)) & seg.hit_root;
-        let up = bits(d.simd_gt(f32x8::ZERO)) & seg.hit_root;
-        if down != 0 && up != 0 {
-            return None;
-        }
-        if down != 0 {
-            flip |= 4 >> axis;
-        }
-    }
-    Some(flip)
+        (bits(d.simd_lt(f32x8::ZERO)) & seg.hit_root, bits(d.simd_gt(f32x8::ZERO)) & seg.hit_root)
+    };
+    flip_of([moves(0), moves(1), moves(2)])
 }
 
 impl SharedPacket for Segments {

@@ -23,7 +23,7 @@
 use super::leaf::{cell_span8, half_of, LeafShape};
 use super::packet::{leaf_shape, Entry, Lanes, Segments};
 use super::scalar::lod_coef;
-use super::shared_order::{scalar_lists, trace_shared, SharedPacket};
+use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
 use super::simd::f32x8;
 use super::{Counters, Hit, RayPacket};
 use crate::octree::{Descriptor, NodeStore};
@@ -163,22 +163,14 @@ pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     Some(out)
 }
 
-/// `packet_fast::shared_order` on sixteen lanes.
+/// [`flip_of`] the block's rays.
 #[inline(always)]
 fn shared_order16(seg: &Seg16) -> Option<usize> {
-    let mut flip = 0;
-    for axis in 0..3 {
+    let moves = |axis: usize| {
         let d = seg.d[axis];
-        let down = bits16(d.simd_lt(F::ZERO)) & seg.hit_root;
-        let up = bits16(d.simd_gt(F::ZERO)) & seg.hit_root;
-        if down != 0 && up != 0 {
-            return None;
-        }
-        if down != 0 {
-            flip |= 4 >> axis;
-        }
-    }
-    Some(flip)
+        (bits16(d.simd_lt(F::ZERO)) & seg.hit_root, bits16(d.simd_gt(F::ZERO)) & seg.hit_root)
+    };
+    flip_of([moves(0), moves(1), moves(2)])
 }
 
 /// The shared-order loop on sixteen lanes.

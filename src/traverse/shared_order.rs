@@ -19,6 +19,26 @@ thread_local! {
     pub(crate) static TIED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
+/// The child-index bits to flip so that descending index order is front to
+/// back for every ray (bit set = the rays move down that axis), from each
+/// axis's lanes whose rays move down and up (of those that meet the root), or
+/// `None` when the rays move both ways along some axis: then no one order
+/// serves them. Zero components never cross a plane, so they do not
+/// constrain the order.
+#[inline(always)]
+pub(crate) fn flip_of<M: LaneBits>(moves: [(M, M); 3]) -> Option<usize> {
+    let mut flip = 0;
+    for (axis, (down, up)) in moves.into_iter().enumerate() {
+        if down != M::ZERO && up != M::ZERO {
+            return None;
+        }
+        if down != M::ZERO {
+            flip |= 4 >> axis;
+        }
+    }
+    Some(flip)
+}
+
 /// Moves bit c of `mask` to bit c ⊕ `flip`, for a 3-bit `flip`: one load from a
 /// 2 KB table rather than three conditional shuffles per node visit.
 #[inline(always)]
