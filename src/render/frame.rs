@@ -245,20 +245,18 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
 }
 
 /// A counter that also records per-pixel visits for one packet (of eight
-/// rays or sixteen).
+/// rays or sixteen), for the cost view. Frames without one cast with their
+/// counters alone, so their visit loops test nothing for it.
 struct PixelCounters<'a, C: Counters> {
     inner: &'a mut C,
     lanes: [u32; 16],
-    on: bool,
 }
 impl<C: Counters> Counters for PixelCounters<'_, C> {
     #[inline(always)]
     fn visit(&mut self, depth: u32, lanes: u16) {
         self.inner.visit(depth, lanes);
-        if self.on {
-            for (k, c) in self.lanes.iter_mut().enumerate() {
-                *c += ((lanes >> k) & 1) as u32;
-            }
+        for (k, c) in self.lanes.iter_mut().enumerate() {
+            *c += ((lanes >> k) & 1) as u32;
         }
     }
     #[inline(always)]
@@ -306,16 +304,34 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         for by in (0..rows).step_by(2) {
             for bx in (block_x..block_x1).step_by(4) {
                 let rays = packet_4x2(camera, lod, (bx, by), y0, rows);
-                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16], on: !cost.is_empty() };
-                let hits = if beam {
-                    T::trace_from::<L, S, _>(store, &rays, near, stop_depth, &mut pc)
+                let near = beam.then_some(near);
+                if cost.is_empty() {
+                    let hits = cast_4x2::<T, L, S, _>(store, &rays, near, stop_depth, &mut *counters);
+                    put_hits(&hits, &[], (bx, by), w, (index, &mut *depth, &mut []));
                 } else {
-                    T::trace_shaped::<L, S, _>(store, &rays, stop_depth, &mut pc)
-                };
-                let lanes = pc.lanes;
-                put_hits(&hits, &lanes, (bx, by), w, (index, &mut *depth, &mut *cost));
+                    let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16] };
+                    let hits = cast_4x2::<T, L, S, _>(store, &rays, near, stop_depth, &mut pc);
+                    let lanes = pc.lanes;
+                    put_hits(&hits, &lanes, (bx, by), w, (index, &mut *depth, &mut *cost));
+                }
             }
         }
+    }
+}
+
+/// One 4×2 packet from the beam pass's start distance `near`, or from the
+/// root's entry without one.
+#[inline(always)]
+fn cast_4x2<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+    store: &S,
+    rays: &RayPacket,
+    near: Option<f32>,
+    stop_depth: u32,
+    counters: &mut C,
+) -> [Hit; 8] {
+    match near {
+        Some(near) => T::trace_from::<L, S, _>(store, rays, near, stop_depth, counters),
+        None => T::trace_shaped::<L, S, _>(store, rays, stop_depth, counters),
     }
 }
 
@@ -349,7 +365,7 @@ fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>
                 let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut *counters);
                 put_hits(&hits, &[], (bx, by), w, (&mut *index, &mut *depth, &mut []));
             } else {
-                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16], on: true };
+                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16] };
                 let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut pc);
                 let lanes = pc.lanes;
                 put_hits(&hits, &lanes, (bx, by), w, (&mut *index, &mut *depth, &mut *cost));
