@@ -26,9 +26,9 @@
 
 use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
 use super::scalar::{lod_coef, push_back_to_front, STACK_SIZE, STAND_IN, TINY};
-use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin};
+use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin, Floats};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
-use crate::geom::child_planes;
+use crate::geom::{child_planes, RootCube};
 use crate::octree::{Descriptor, NodeStore};
 use glam::Vec3;
 use std::mem::MaybeUninit;
@@ -137,53 +137,104 @@ pub(crate) struct Segments {
     pub start: f32x8,
 }
 
+/// A packet's rays moved to voxel space and clipped to the root there, as
+/// vectors of any width ([`Floats`]): per lane the segment's start `a`, its
+/// span `d` and that span's inverse, the world distance `t0` of its start and
+/// its world length `len` (all zero in lanes that miss), and the lanes that
+/// meet the root.
+pub(crate) struct Clip<V> {
+    pub a: [V; 3],
+    pub d: [V; 3],
+    pub inv: [V; 3],
+    pub t0: V,
+    pub len: V,
+    pub hit_root: u32,
+}
+
+/// VEC-RAY-AABB-INTERSECT: [`Segment::new_bounded`](super::scalar::Segment::new_bounded)
+/// (and, with no `t_max`, [`Segment::new`](super::scalar::Segment::new))
+/// operation for operation, lane by lane, for rays from `o` (per lane, in
+/// voxel space: [`voxel_origin`]) along `dir(lane, axis)` (world space), of
+/// the lanes in `valid`. One
+/// set-up for packets of eight rays and of sixteen: at either width each
+/// lane gets the scalar's bits.
+#[inline(always)]
+pub(crate) fn clip<V: Floats>(
+    cube: &RootCube,
+    o: [V; 3],
+    dir: impl Fn(usize, usize) -> f32,
+    t_max: Option<V>,
+    valid: u32,
+) -> Clip<V> {
+    let s = 2.0 / cube.size;
+    let (zero, one, inf) = (V::ZERO, V::ONE, V::splat(f32::INFINITY));
+    let (minus_one, scale) = (V::splat(-1.0), V::splat(s));
+    let mut dv = [zero; 3];
+    let (mut t0, mut t1) = (zero, inf);
+    let mut miss = 0u32;
+    for k in 0..3 {
+        dv[k] = V::from_fn(|l| dir(l, k)) * scale;
+        // clip_root against the voxel-space root [−1, 1]³.
+        let parallel = dv[k].simd_eq(zero);
+        let outside = o[k].simd_lt(minus_one) | o[k].simd_gt(one);
+        miss |= (parallel & outside).bits();
+        let inv = one / dv[k];
+        let ta = (minus_one - o[k]) * inv;
+        let tb = (one - o[k]) * inv;
+        t0 = parallel.select(t0, t0.max(ta.min(tb)));
+        t1 = parallel.select(t1, t1.min(ta.max(tb)));
+    }
+    let mut hit = t0.simd_le(t1) & t1.simd_lt(inf);
+    if let Some(t_max) = t_max {
+        t1 = t1.min(t_max);
+        hit = hit & t0.simd_le(t1);
+    }
+    // As in Segment::new: no −0 ends, whichever zero a tie returned.
+    let (t0, t1) = (t0 + zero, t1 + zero);
+    let hit_root = hit.bits() & valid & !miss;
+    let hit = V::mask_of(hit_root);
+    let mut a = [zero; 3];
+    let mut d = [zero; 3];
+    let mut inv = [zero; 3];
+    for k in 0..3 {
+        let (ak, bk) = (o[k] + dv[k] * t0, o[k] + dv[k] * t1);
+        let dk = bk - ak;
+        let dk = dk.abs().simd_lt(V::splat(TINY)).select(zero, dk);
+        a[k] = hit.select(ak, zero);
+        d[k] = hit.select(dk, zero);
+        inv[k] = hit.select(one / dk, zero);
+    }
+    let t0 = hit.select(t0, zero);
+    let len = hit.select(t1 - t0, zero);
+    Clip { a, d, inv, t0, len, hit_root }
+}
+
+/// A ray origin in the voxel space of [`clip`], where the root is [−1, 1]³:
+/// [`Segment::new`](super::scalar::Segment::new)'s transform.
+#[inline(always)]
+pub(crate) fn voxel_origin(cube: &RootCube, p: Vec3) -> [f32; 3] {
+    ((p - cube.min) * (2.0 / cube.size) - Vec3::ONE).to_array()
+}
+
+/// Where rays clipped to the root ([`Clip`]) start at world distance `near`
+/// ([`Segments::start_at`]): the root's t_in per lane, and the lanes whose
+/// segments end by then.
+#[inline(always)]
+pub(crate) fn start_of<V: Floats>(near: f32, t0: V, len: V) -> (V, u32) {
+    let c = (V::splat(near) - t0) / len;
+    (c.simd_gt(V::ZERO).select(c, V::ZERO), c.simd_ge(V::ONE).bits())
+}
+
 impl Segments {
     /// VEC-RAY-AABB-INTERSECT and the transform to voxel space, eight lanes at
     /// once: [`Segment::new`](super::scalar::Segment::new) operation for operation (the same products, sums,
     /// quotients and NaN-ignoring min/max), so each lane's segment is bit for bit
-    /// the scalar traversal's.
+    /// the scalar traversal's ([`clip`]).
     #[inline(always)]
     pub fn new<S: NodeStore + ?Sized>(store: &S, rays: &RayPacket) -> Segments {
         let cube = store.root_cube();
-        let s = 2.0 / cube.size;
-        let o = ((rays.origin - cube.min) * s - Vec3::ONE).to_array();
-        let (zero, one, inf) = (f32x8::ZERO, f32x8::ONE, f32x8::splat(f32::INFINITY));
-        let mut dv = [zero; 3];
-        let (mut t0, mut t1) = (zero, inf);
-        let mut miss = 0u8;
-        for k in 0..3 {
-            dv[k] = f32x8::new(rays.dirs.map(|d| d[k])) * f32x8::splat(s);
-            // clip_root against the voxel-space root [−1, 1]³.
-            let parallel = dv[k].simd_eq(zero);
-            if o[k] < -1.0 || o[k] > 1.0 {
-                miss |= bits(parallel);
-            }
-            let inv = one / dv[k];
-            let ta = f32x8::splat(-1.0 - o[k]) * inv;
-            let tb = f32x8::splat(1.0 - o[k]) * inv;
-            t0 = parallel.select(t0, t0.max(ta.min(tb)));
-            t1 = parallel.select(t1, t1.min(ta.max(tb)));
-        }
-        // As in Segment::new: no −0 ends, whichever zero a tie returned.
-        let (t0, t1) = (t0 + zero, t1 + zero);
-        let hit = t0.simd_le(t1) & t1.simd_lt(inf);
-        let hit_root = bits(hit) & rays.valid & !miss;
-        let hit = mask_of(hit_root);
-        let mut a = [zero; 3];
-        let mut d = [zero; 3];
-        let mut inv = [zero; 3];
-        for k in 0..3 {
-            let ok = f32x8::splat(o[k]);
-            let (ak, bk) = (ok + dv[k] * t0, ok + dv[k] * t1);
-            let dk = bk - ak;
-            let dk = dk.abs().simd_lt(f32x8::splat(TINY)).select(zero, dk);
-            a[k] = hit.select(ak, zero);
-            d[k] = hit.select(dk, zero);
-            inv[k] = hit.select(one / dk, zero);
-        }
-        let t0 = hit.select(t0, zero);
-        let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root, start: zero }
+        let o = voxel_origin(&cube, rays.origin).map(f32x8::splat);
+        Segments::of(clip(&cube, o, |l, k| rays.dirs[l][k], None, rays.valid as u32))
     }
 
     /// The set-up of secondary rays, each lane from its own origin and clipped
@@ -192,46 +243,16 @@ impl Segments {
     #[inline(always)]
     pub fn new_secondary<S: NodeStore + ?Sized>(store: &S, rays: &SecondaryPacket) -> Segments {
         let cube = store.root_cube();
-        let s = 2.0 / cube.size;
-        let o = rays.origins.map(|p| ((p - cube.min) * s - Vec3::ONE).to_array());
-        let (zero, one, inf) = (f32x8::ZERO, f32x8::ONE, f32x8::splat(f32::INFINITY));
-        let mut ov = [zero; 3];
-        let mut dv = [zero; 3];
-        let (mut t0, mut t1) = (zero, inf);
-        let mut miss = 0u8;
-        for k in 0..3 {
-            ov[k] = f32x8::new(o.map(|p| p[k]));
-            dv[k] = f32x8::new(rays.dirs.map(|d| d[k])) * f32x8::splat(s);
-            let parallel = dv[k].simd_eq(zero);
-            let outside = ov[k].simd_lt(f32x8::splat(-1.0)) | ov[k].simd_gt(one);
-            miss |= bits(parallel & outside);
-            let inv = one / dv[k];
-            let ta = (f32x8::splat(-1.0) - ov[k]) * inv;
-            let tb = (one - ov[k]) * inv;
-            t0 = parallel.select(t0, t0.max(ta.min(tb)));
-            t1 = parallel.select(t1, t1.min(ta.max(tb)));
-        }
-        let hit = t0.simd_le(t1) & t1.simd_lt(inf);
-        // The clip at t_max, then as in Segment::new: no −0 ends.
-        let t1 = t1.min(f32x8::new(rays.t_max));
-        let hit = hit & t0.simd_le(t1);
-        let (t0, t1) = (t0 + zero, t1 + zero);
-        let hit_root = bits(hit) & rays.valid & !miss;
-        let hit = mask_of(hit_root);
-        let mut a = [zero; 3];
-        let mut d = [zero; 3];
-        let mut inv = [zero; 3];
-        for k in 0..3 {
-            let (ak, bk) = (ov[k] + dv[k] * t0, ov[k] + dv[k] * t1);
-            let dk = bk - ak;
-            let dk = dk.abs().simd_lt(f32x8::splat(TINY)).select(zero, dk);
-            a[k] = hit.select(ak, zero);
-            d[k] = hit.select(dk, zero);
-            inv[k] = hit.select(one / dk, zero);
-        }
-        let t0 = hit.select(t0, zero);
-        let len = hit.select(t1 - t0, zero);
-        Segments { a, d, inv, t0: lanes(t0), len: lanes(len), hit_root, start: zero }
+        let o = rays.origins.map(|p| voxel_origin(&cube, p));
+        let o = [0, 1, 2].map(|k| f32x8::new(o.map(|p| p[k])));
+        let t_max = Some(f32x8::new(rays.t_max));
+        Segments::of(clip(&cube, o, |l, k| rays.dirs[l][k], t_max, rays.valid as u32))
+    }
+
+    #[inline(always)]
+    fn of(c: Clip<f32x8>) -> Segments {
+        let (t0, len) = (lanes(c.t0), lanes(c.len));
+        Segments { a: c.a, d: c.d, inv: c.inv, t0, len, hit_root: c.hit_root as u8, start: f32x8::ZERO }
     }
 
     /// Starts each ray's segment at world distance `near` (the contract of
@@ -243,9 +264,9 @@ impl Segments {
         if near <= 0.0 {
             return;
         }
-        let c = (f32x8::splat(near) - f32x8::new(self.t0)) / f32x8::new(self.len);
-        self.hit_root &= !bits(c.simd_ge(f32x8::ONE));
-        self.start = c.simd_gt(f32x8::ZERO).select(c, f32x8::ZERO);
+        let (start, ended) = start_of(near, f32x8::new(self.t0), f32x8::new(self.len));
+        self.hit_root &= !(ended as u8);
+        self.start = start;
     }
 
     /// VEC-UPDATE-RESULT for the rays of `r`: the node and the world distance of

@@ -15,16 +15,17 @@
 //! the frame loop keeps eight-ray packets (README, "Measured", stop 31).
 //!
 //! Every lane does the eight-ray loop's float operations on the same values
-//! (the segments are `Segments::new`'s for each half, joined), so each half
+//! (the segments are one sixteen-lane `packet::clip`, the set-up
+//! `Segments::new` runs on eight lanes), so each half
 //! of the hits is bit for bit `packet-fast`'s, and so the scalar traversal's;
 //! the tests hold it to that on hard packets. Packets whose rays move both
 //! ways along an axis are traced as two eight-ray packets.
 
 use super::leaf::{cell_span8, half_of, LeafShape};
-use super::packet::{leaf_shape, Entry, Lanes, Segments};
+use super::packet::{clip, leaf_shape, start_of, voxel_origin, Entry, Lanes};
 use super::scalar::lod_coef;
 use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
-use super::simd::f32x8;
+use super::simd::{f32x8, Floats};
 use super::{Counters, Hit, RayPacket};
 use crate::octree::{Descriptor, NodeStore};
 use wide::{f32x16, u16x8};
@@ -44,25 +45,13 @@ fn lane16(v: &F, k: usize) -> f32 {
 }
 
 #[inline(always)]
-fn join(a: f32x8, b: f32x8) -> F {
-    F::new(join_arrays(&a.to_array(), &b.to_array()))
-}
-
-#[inline(always)]
 fn split(v: F) -> [f32x8; 2] {
     let a = v.to_array();
     [f32x8::new(a[..8].try_into().unwrap()), f32x8::new(a[8..].try_into().unwrap())]
 }
 
-#[inline(always)]
-fn join_arrays(a: &[f32; 8], b: &[f32; 8]) -> [f32; 16] {
-    let mut v = [0f32; 16];
-    v[..8].copy_from_slice(a);
-    v[8..].copy_from_slice(b);
-    v
-}
-
-/// The sixteen rays' segments: [`Segments`] of the two halves, lane for lane.
+/// The sixteen rays' segments: [`Segments`](super::packet::Segments) of the
+/// two halves, lane for lane.
 struct Seg16 {
     a: [F; 3],
     d: [F; 3],
@@ -74,20 +63,28 @@ struct Seg16 {
 }
 
 impl Seg16 {
+    /// `Segments::new` and `Segments::start_at` of the two halves, in one
+    /// clip of sixteen lanes ([`clip`]: each lane's operations and bits are
+    /// the eight-lane clip's). With AVX-512 the frame takes 0.95–0.98× the
+    /// time it took when the halves' eight-lane segments were joined (the
+    /// framed dragon at 10 levels, one thread each, side by side).
     #[inline(always)]
-    fn new(s0: &Segments, s1: &Segments) -> Seg16 {
-        // Not `array::map`: with the generic loop that map stopped being
-        // inlined with AVX-512 (its out-of-line copies took 6 % of a
-        // frame's samples).
-        let j3 = |a: &[f32x8; 3], b: &[f32x8; 3]| [join(a[0], b[0]), join(a[1], b[1]), join(a[2], b[2])];
+    fn new<S: NodeStore + ?Sized>(store: &S, top: &RayPacket, bottom: &RayPacket, near: f32) -> Seg16 {
+        let cube = store.root_cube();
+        let half = |l: usize| if l < 8 { top } else { bottom };
+        let (o0, o1) = (voxel_origin(&cube, top.origin), voxel_origin(&cube, bottom.origin));
+        let o = |k: usize| F::from_fn(|l| if l < 8 { o0[k] } else { o1[k] });
+        let valid = top.valid as u32 | (bottom.valid as u32) << 8;
+        let c = clip::<F>(&cube, [o(0), o(1), o(2)], |l, k| half(l).dirs[l & 7][k], None, valid);
+        let (start, ended) = if near > 0.0 { start_of(near, c.t0, c.len) } else { (F::ZERO, 0) };
         Seg16 {
-            a: j3(&s0.a, &s1.a),
-            d: j3(&s0.d, &s1.d),
-            inv: j3(&s0.inv, &s1.inv),
-            t0: join_arrays(&s0.t0, &s1.t0),
-            len: join_arrays(&s0.len, &s1.len),
-            hit_root: s0.hit_root as u16 | (s1.hit_root as u16) << 8,
-            start: join(s0.start, s1.start),
+            a: c.a,
+            d: c.d,
+            inv: c.inv,
+            t0: c.t0.to_array(),
+            len: c.len.to_array(),
+            hit_root: (c.hit_root & !ended) as u16,
+            start,
         }
     }
 
@@ -145,11 +142,7 @@ pub(crate) fn trace16<L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
     if store.is_empty() {
         return Some(out);
     }
-    let mut s0 = Segments::new(store, top);
-    s0.start_at(near);
-    let mut s1 = Segments::new(store, bottom);
-    s1.start_at(near);
-    let seg = Seg16::new(&s0, &s1);
+    let seg = Seg16::new(store, top, bottom, near);
     if seg.hit_root == 0 {
         return Some(out);
     }
@@ -422,7 +415,7 @@ mod tests {
     ) {
         let mut counted = LaneCounters::default();
         let got = PacketFast::trace16::<L, _, _>(t, top, bottom, near, stop, &mut counted);
-        let seg = Seg16::new(&Segments::new(t, top), &Segments::new(t, bottom));
+        let seg = Seg16::new(t, top, bottom, near);
         SEEN.with(|c| {
             let mut c = c.get();
             c.0 += 1;

@@ -8,7 +8,106 @@
 /// arithmetic the traversal uses instead).
 #[cfg(target_feature = "ssse3")]
 pub use wide::u8x16;
-pub use wide::{f32x8, i32x8};
+pub use wide::{f32x16, f32x8, i32x16, i32x8};
+
+/// What the packet set-up ([`super::packet::clip`]) asks of a float vector,
+/// so that one clip serves packets of eight rays (`f32x8`) and of sixteen
+/// (`f32x16`): each method is the `wide` operation of the same name, lane by
+/// lane, and so gives each lane the same bits at either width.
+pub(crate) trait Floats:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::BitAnd<Output = Self>
+    + std::ops::BitOr<Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+    fn splat(v: f32) -> Self;
+    /// The vector of lanes `lane(0)`, `lane(1)`, ….
+    fn from_fn(lane: impl Fn(usize) -> f32) -> Self;
+    fn simd_eq(self, o: Self) -> Self;
+    fn simd_lt(self, o: Self) -> Self;
+    fn simd_le(self, o: Self) -> Self;
+    fn simd_gt(self, o: Self) -> Self;
+    fn simd_ge(self, o: Self) -> Self;
+    /// `wide`'s `select` of this mask.
+    fn select(self, t: Self, f: Self) -> Self;
+    /// `wide`'s NaN-ignoring `max` and `min` (not [`vmax`]'s fast forms).
+    fn max(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn abs(self) -> Self;
+    /// The lane bits of a comparison mask.
+    fn bits(self) -> u32;
+    /// The mask of the lanes whose bit is set in `bits`.
+    fn mask_of(bits: u32) -> Self;
+}
+
+macro_rules! floats {
+    ($f:ident, $i:ident) => {
+        impl Floats for $f {
+            const ZERO: Self = $f::ZERO;
+            const ONE: Self = $f::ONE;
+            #[inline(always)]
+            fn splat(v: f32) -> Self {
+                $f::splat(v)
+            }
+            #[inline(always)]
+            fn from_fn(lane: impl Fn(usize) -> f32) -> Self {
+                $f::new(std::array::from_fn(lane))
+            }
+            #[inline(always)]
+            fn simd_eq(self, o: Self) -> Self {
+                $f::simd_eq(self, o)
+            }
+            #[inline(always)]
+            fn simd_lt(self, o: Self) -> Self {
+                $f::simd_lt(self, o)
+            }
+            #[inline(always)]
+            fn simd_le(self, o: Self) -> Self {
+                $f::simd_le(self, o)
+            }
+            #[inline(always)]
+            fn simd_gt(self, o: Self) -> Self {
+                $f::simd_gt(self, o)
+            }
+            #[inline(always)]
+            fn simd_ge(self, o: Self) -> Self {
+                $f::simd_ge(self, o)
+            }
+            #[inline(always)]
+            fn select(self, t: Self, f: Self) -> Self {
+                $f::select(self, t, f)
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                $f::max(self, o)
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                $f::min(self, o)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                $f::abs(self)
+            }
+            #[inline(always)]
+            fn bits(self) -> u32 {
+                self.to_bitmask() as u32
+            }
+            #[inline(always)]
+            fn mask_of(bits: u32) -> Self {
+                let lane_bits = $i::new(std::array::from_fn(|k| 1 << k));
+                bytemuck::cast(($i::splat(bits as i32) & lane_bits).simd_eq(lane_bits))
+            }
+        }
+    };
+}
+floats!(f32x8, i32x8);
+floats!(f32x16, i32x16);
 
 /// The lane bits of a comparison mask (the thesis's bitfield result of a
 /// VEC-COMPARE): bit k set when lane k compared true.
@@ -79,6 +178,10 @@ mod tests {
     fn masks_round_trip_through_bits() {
         for b in 0..=255u8 {
             assert_eq!(bits(mask_of(b)), b);
+            assert_eq!(<f32x8 as Floats>::mask_of(b as u32).bits(), b as u32);
+        }
+        for b in (0..=u16::MAX).step_by(7) {
+            assert_eq!(<f32x16 as Floats>::mask_of(b as u32).bits(), b as u32);
         }
     }
 
