@@ -48,13 +48,24 @@ pub(crate) struct Entry<V = f32x8, M = u8> {
     pub depth: u32,
     pub planes: [f32; 3],
     pub r: M,
+    /// The node's descriptor where the shared-order loop read it when it
+    /// pushed the entry ([`Entry::child_read`]); zeros elsewhere.
+    pub tn: Descriptor,
 }
 
 impl Entry {
     /// The root's entry for the rays of `r`.
     #[inline(always)]
     pub fn root(r: u8) -> Entry {
-        Entry { tin: f32x8::ZERO, tout: f32x8::ONE, node: 0, depth: 0, planes: [0.0; 3], r }
+        Entry {
+            tin: f32x8::ZERO,
+            tout: f32x8::ONE,
+            node: 0,
+            depth: 0,
+            planes: [0.0; 3],
+            r,
+            tn: Descriptor::default(),
+        }
     }
 }
 
@@ -66,10 +77,53 @@ impl<V: Copy, M: Copy> Entry<V, M> {
     pub fn child(&self, tn: &Descriptor, resident: bool, slot: usize, tin: V, tout: V, r: M) -> Entry<V, M> {
         if resident {
             let planes = child_planes(self.planes, self.depth, slot);
-            Entry { tin, tout, node: tn.child(slot), depth: self.depth + 1, planes, r }
+            Entry {
+                tin,
+                tout,
+                node: tn.child(slot),
+                depth: self.depth + 1,
+                planes,
+                r,
+                tn: Descriptor::default(),
+            }
         } else {
-            Entry { tin, tout, node: self.node, depth: STAND_IN, planes: self.planes, r }
+            Entry {
+                tin,
+                tout,
+                node: self.node,
+                depth: STAND_IN,
+                planes: self.planes,
+                r,
+                tn: Descriptor::default(),
+            }
         }
+    }
+
+    /// [`Entry::child`] with the child's descriptor read now, from the
+    /// siblings at `at` ([`NodeStore::siblings_at`], where `resident`), so
+    /// that the visit that pops the entry has it without waiting for the
+    /// load: the children of a node are read together, while the node's
+    /// visit goes on, where each visit's own read stalled it (the node fetch
+    /// was 9 % of the shared-order loop's samples on the framed dragon at
+    /// 10 levels).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn child_read<S: NodeStore + ?Sized>(
+        &self,
+        store: &S,
+        tn: &Descriptor,
+        resident: bool,
+        at: usize,
+        slot: usize,
+        tin: V,
+        tout: V,
+        r: M,
+    ) -> Entry<V, M> {
+        let mut e = self.child(tn, resident, slot, tin, tout, r);
+        if resident {
+            e.tn = store.sibling(at, e.node - tn.first_child);
+        }
+        e
     }
 }
 
@@ -508,7 +562,7 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
     let [ix, iy, iz] = seg.inv;
     let fmax = f32x8::splat(f32::MAX);
     while let Some(e) = stack.pop() {
-        let Entry { tin, tout, node, depth, planes, r } = e;
+        let Entry { tin, tout, node, depth, planes, r, .. } = e;
         let mut r = r & s;
         if r == 0 {
             continue;

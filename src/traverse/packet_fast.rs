@@ -149,6 +149,9 @@ fn shared_order(seg: &Segments) -> Option<usize> {
 impl SharedPacket for Segments {
     type V = f32x8;
     type M = u8;
+    // Read at the pop: read at the push, the portable build's frame took
+    // 1.03–1.04× the time (the framed dragon at 10 levels, side by side).
+    const READ_AHEAD: bool = false;
     type Lod = LodLines;
     type Halves = ChildHalves;
     type Out = [Hit; 8];

@@ -183,6 +183,11 @@ fn trace_shared16<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized, C: Count
 impl SharedPacket for Seg16 {
     type V = F;
     type M = u16;
+    // The framed dragon at 10 levels, one thread each, side by side: with
+    // AVX-512 0.95–0.99× the time (cubes), 0.95–0.96× (planes), with
+    // level of detail at 8 and 12 levels 0.98–0.99× and 0.99–1.00×; with
+    // AVX2 alone 0.95–1.06× and 3 % more instructions, so only with AVX-512.
+    const READ_AHEAD: bool = cfg!(target_feature = "avx512f");
     type Lod = Lod16;
     type Halves = Halves16;
     type Out = [Hit; 16];
@@ -193,7 +198,15 @@ impl SharedPacket for Seg16 {
     }
     #[inline(always)]
     fn root(&self, r: u16) -> E16 {
-        E16 { tin: self.start, tout: F::ONE, node: 0, depth: 0, planes: [0.0; 3], r }
+        E16 {
+            tin: self.start,
+            tout: F::ONE,
+            node: 0,
+            depth: 0,
+            planes: [0.0; 3],
+            r,
+            tn: Descriptor::default(),
+        }
     }
     #[inline(always)]
     fn lod_stops(lod: &Lod16, depth: u32, tin: F, r: u16) -> u16 {

@@ -118,6 +118,9 @@ impl LaneBits for u16 {
 pub(crate) trait SharedPacket {
     type V: Copy;
     type M: LaneBits;
+    /// Whether the loop reads a node's descriptor when it pushes the node
+    /// rather than when it pops it ([`Entry::child_read`]).
+    const READ_AHEAD: bool;
     /// The level-of-detail lines ([`LodLines`] for eight rays).
     type Lod;
     /// A node's children's segments, from [`SharedPacket::child_halves`].
@@ -206,7 +209,12 @@ pub(crate) fn trace_shared<
         // the node no larger than its pixel, it counts as a leaf unread.
         let small = if LOD && depth < stop_depth { P::lod_stops(lod, depth, tin, r) } else { zero };
         let read = depth < stop_depth && !(LOD && small == r);
-        let tn = if read { store.node(node) } else { Descriptor::default() };
+        // With `READ_AHEAD` every entry but the root's was read at its push.
+        let tn = match read {
+            true if P::READ_AHEAD && depth != 0 => e.tn,
+            true => store.node(node),
+            false => Descriptor::default(),
+        };
         if tn.is_leaf() {
             let done = seg.record_leaf::<L, S>(store, read, out, node, &tn, depth, e.planes, tin, e.tout, r);
             s ^= done;
@@ -273,6 +281,7 @@ pub(crate) fn trace_shared<
             }
             continue;
         }
+        let at = if P::READ_AHEAD && resident { store.siblings_at(tn.first_child) } else { 0 };
         // Back to front: ascending flipped index.
         while order != 0 {
             let i = order.trailing_zeros() as usize;
@@ -282,7 +291,11 @@ pub(crate) fn trace_shared<
             if m == zero {
                 continue;
             }
-            stack.push(e.child(&tn, resident, c, lo, hi, m));
+            stack.push(if P::READ_AHEAD {
+                e.child_read(store, &tn, resident, at, c, lo, hi, m)
+            } else {
+                e.child(&tn, resident, c, lo, hi, m)
+            });
         }
     }
 }
