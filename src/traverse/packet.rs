@@ -49,7 +49,10 @@ pub(crate) struct Entry<V = f32x8, M = u8> {
     pub planes: [f32; 3],
     pub r: M,
     /// The node's descriptor where the shared-order loop read it when it
-    /// pushed the entry ([`Entry::child_read`]); zeros elsewhere.
+    /// pushed the entry ([`Entry::child_read`]); zeros elsewhere. Only
+    /// AVX-512 builds read ahead, so only they carry it: copying it with
+    /// every entry cost the others 0.4–1.1 % of a frame's time.
+    #[cfg(target_feature = "avx512f")]
     pub tn: Descriptor,
 }
 
@@ -64,6 +67,7 @@ impl Entry {
             depth: 0,
             planes: [0.0; 3],
             r,
+            #[cfg(target_feature = "avx512f")]
             tn: Descriptor::default(),
         }
     }
@@ -84,6 +88,7 @@ impl<V: Copy, M: Copy> Entry<V, M> {
                 depth: self.depth + 1,
                 planes,
                 r,
+                #[cfg(target_feature = "avx512f")]
                 tn: Descriptor::default(),
             }
         } else {
@@ -94,6 +99,7 @@ impl<V: Copy, M: Copy> Entry<V, M> {
                 depth: STAND_IN,
                 planes: self.planes,
                 r,
+                #[cfg(target_feature = "avx512f")]
                 tn: Descriptor::default(),
             }
         }
@@ -119,11 +125,24 @@ impl<V: Copy, M: Copy> Entry<V, M> {
         tout: V,
         r: M,
     ) -> Entry<V, M> {
+        #[allow(unused_mut)]
         let mut e = self.child(tn, resident, slot, tin, tout, r);
+        #[cfg(target_feature = "avx512f")]
         if resident {
             e.tn = store.sibling(at, e.node - tn.first_child);
         }
+        #[cfg(not(target_feature = "avx512f"))]
+        let _ = (store, at);
         e
+    }
+
+    /// The descriptor [`Entry::child_read`] read (zeros without AVX-512).
+    #[inline(always)]
+    pub fn read_ahead(&self) -> Descriptor {
+        #[cfg(target_feature = "avx512f")]
+        return self.tn;
+        #[cfg(not(target_feature = "avx512f"))]
+        Descriptor::default()
     }
 }
 
@@ -263,6 +282,18 @@ pub(crate) fn clip<V: Floats>(
     Clip { a, d, inv, t0, len, hit_root }
 }
 
+/// Eight directions as the lanes of their x, y and z: a loop LLVM unrolls,
+/// where [`clip`] reading `Vec3`s by axis and lane took 1 % more
+/// instructions in the portable build.
+#[inline(always)]
+fn dirs8(dirs: &[Vec3; 8]) -> [[f32; 8]; 3] {
+    let mut v = [[0f32; 8]; 3];
+    for (l, d) in dirs.iter().enumerate() {
+        (v[0][l], v[1][l], v[2][l]) = (d.x, d.y, d.z);
+    }
+    v
+}
+
 /// A ray origin in the voxel space of [`clip`], where the root is [−1, 1]³:
 /// [`Segment::new`](super::scalar::Segment::new)'s transform.
 #[inline(always)]
@@ -288,7 +319,8 @@ impl Segments {
     pub fn new<S: NodeStore + ?Sized>(store: &S, rays: &RayPacket) -> Segments {
         let cube = store.root_cube();
         let o = voxel_origin(&cube, rays.origin).map(f32x8::splat);
-        Segments::of(clip(&cube, o, |l, k| rays.dirs[l][k], None, rays.valid as u32))
+        let d = dirs8(&rays.dirs);
+        Segments::of(clip(&cube, o, |l, k| d[k][l], None, rays.valid as u32))
     }
 
     /// The set-up of secondary rays, each lane from its own origin and clipped
@@ -300,7 +332,8 @@ impl Segments {
         let o = rays.origins.map(|p| voxel_origin(&cube, p));
         let o = [0, 1, 2].map(|k| f32x8::new(o.map(|p| p[k])));
         let t_max = Some(f32x8::new(rays.t_max));
-        Segments::of(clip(&cube, o, |l, k| rays.dirs[l][k], t_max, rays.valid as u32))
+        let d = dirs8(&rays.dirs);
+        Segments::of(clip(&cube, o, |l, k| d[k][l], t_max, rays.valid as u32))
     }
 
     #[inline(always)]

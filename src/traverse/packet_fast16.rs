@@ -28,6 +28,7 @@ use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
 use super::simd::{f32x8, Floats};
 use super::{Counters, Hit, RayPacket};
 use crate::octree::{Descriptor, NodeStore};
+use glam::Vec3;
 use wide::{f32x16, u16x8};
 
 type F = f32x16;
@@ -71,11 +72,10 @@ impl Seg16 {
     #[inline(always)]
     fn new<S: NodeStore + ?Sized>(store: &S, top: &RayPacket, bottom: &RayPacket, near: f32) -> Seg16 {
         let cube = store.root_cube();
-        let half = |l: usize| if l < 8 { top } else { bottom };
         let (o0, o1) = (voxel_origin(&cube, top.origin), voxel_origin(&cube, bottom.origin));
         let o = |k: usize| F::from_fn(|l| if l < 8 { o0[k] } else { o1[k] });
         let valid = top.valid as u32 | (bottom.valid as u32) << 8;
-        let c = clip::<F>(&cube, [o(0), o(1), o(2)], |l, k| half(l).dirs[l & 7][k], None, valid);
+        let c = clip::<F>(&cube, [o(0), o(1), o(2)], dirs16(&top.dirs, &bottom.dirs), None, valid);
         let (start, ended) = if near > 0.0 { start_of(near, c.t0, c.len) } else { (F::ZERO, 0) };
         Seg16 {
             a: c.a,
@@ -97,6 +97,31 @@ impl Seg16 {
             [lane16(&d[0], k), lane16(&d[1], k), lane16(&d[2], k)],
         )
     }
+}
+
+/// Sixteen directions, the two halves' eight, as [`clip`] reads them (by
+/// lane and axis). Written per instruction set, for the code LLVM makes of
+/// each: with AVX-512 read from the halves' `Vec3`s as they are, 0.96× the
+/// time of the arrays below (the framed dragon at 10 levels, runs
+/// alternating); with AVX2 those reads stay a loop of sixteen lanes (3.4 M
+/// more instructions in a 512×384 frame), and the arrays filled by a loop
+/// of eight, unrolled, are the one.
+#[cfg(target_feature = "avx512f")]
+#[inline(always)]
+fn dirs16<'a>(top: &'a [Vec3; 8], bottom: &'a [Vec3; 8]) -> impl Fn(usize, usize) -> f32 + 'a {
+    let half = move |l: usize| if l < 8 { top } else { bottom };
+    move |l, k| half(l)[l & 7][k]
+}
+
+#[cfg(not(target_feature = "avx512f"))]
+#[inline(always)]
+fn dirs16<'a>(top: &'a [Vec3; 8], bottom: &'a [Vec3; 8]) -> impl Fn(usize, usize) -> f32 + 'a {
+    let mut v = [[0f32; 16]; 3];
+    for (l, (t, b)) in top.iter().zip(bottom).enumerate() {
+        (v[0][l], v[1][l], v[2][l]) = (t.x, t.y, t.z);
+        (v[0][l + 8], v[1][l + 8], v[2][l + 8]) = (b.x, b.y, b.z);
+    }
+    move |l, k| v[k][l]
 }
 
 /// [`LodLines`](super::packet::LodLines) on sixteen lanes.
@@ -205,6 +230,7 @@ impl SharedPacket for Seg16 {
             depth: 0,
             planes: [0.0; 3],
             r,
+            #[cfg(target_feature = "avx512f")]
             tn: Descriptor::default(),
         }
     }

@@ -211,7 +211,7 @@ pub(crate) fn trace_shared<
         let read = depth < stop_depth && !(LOD && small == r);
         // With `READ_AHEAD` every entry but the root's was read at its push.
         let tn = match read {
-            true if P::READ_AHEAD && depth != 0 => e.tn,
+            true if P::READ_AHEAD && depth != 0 => e.read_ahead(),
             true => store.node(node),
             false => Descriptor::default(),
         };
