@@ -56,6 +56,11 @@ pub(crate) struct Entry<V = f32x8, M = u8> {
     pub tn: Descriptor,
 }
 
+/// Whether this build's entries carry a read-ahead descriptor
+/// ([`Entry::child_read`]): the one place the build decides it, so that a
+/// loop can read ahead only where the entries hold what it read.
+pub(crate) const ENTRIES_READ_AHEAD: bool = cfg!(target_feature = "avx512f");
+
 impl Entry {
     /// The root's entry for the rays of `r`.
     #[inline(always)]
@@ -136,7 +141,8 @@ impl<V: Copy, M: Copy> Entry<V, M> {
         e
     }
 
-    /// The descriptor [`Entry::child_read`] read (zeros without AVX-512).
+    /// The descriptor [`Entry::child_read`] read (zeros where the build's
+    /// entries carry none, [`ENTRIES_READ_AHEAD`]).
     #[inline(always)]
     pub fn read_ahead(&self) -> Descriptor {
         #[cfg(target_feature = "avx512f")]
@@ -303,9 +309,12 @@ pub(crate) fn voxel_origin(cube: &RootCube, p: Vec3) -> [f32; 3] {
 
 /// Where rays clipped to the root ([`Clip`]) start at world distance `near`
 /// ([`Segments::start_at`]): the root's t_in per lane, and the lanes whose
-/// segments end by then.
+/// segments end by then; at most 0, from the root's entry, none ending.
 #[inline(always)]
 pub(crate) fn start_of<V: Floats>(near: f32, t0: V, len: V) -> (V, u32) {
+    if near <= 0.0 {
+        return (V::ZERO, 0);
+    }
     let c = (V::splat(near) - t0) / len;
     (c.simd_gt(V::ZERO).select(c, V::ZERO), c.simd_ge(V::ONE).bits())
 }
@@ -348,9 +357,6 @@ impl Segments {
     /// packet (it misses). Lanes with a zero-length segment (NaN) start at 0.
     #[inline(always)]
     pub fn start_at(&mut self, near: f32) {
-        if near <= 0.0 {
-            return;
-        }
         let (start, ended) = start_of(near, f32x8::new(self.t0), f32x8::new(self.len));
         self.hit_root &= !(ended as u8);
         self.start = start;

@@ -66,9 +66,9 @@ struct Seg16 {
 impl Seg16 {
     /// `Segments::new` and `Segments::start_at` of the two halves, in one
     /// clip of sixteen lanes ([`clip`]: each lane's operations and bits are
-    /// the eight-lane clip's). With AVX-512 the frame takes 0.95–0.98× the
+    /// the eight-lane clip's). With AVX-512 the frame takes 0.944–1.000× the
     /// time it took when the halves' eight-lane segments were joined (the
-    /// framed dragon at 10 levels, one thread each, side by side).
+    /// framed dragon at 10 levels, one thread each, side by side, 10 rounds).
     #[inline(always)]
     fn new<S: NodeStore + ?Sized>(store: &S, top: &RayPacket, bottom: &RayPacket, near: f32) -> Seg16 {
         let cube = store.root_cube();
@@ -76,7 +76,7 @@ impl Seg16 {
         let o = |k: usize| F::from_fn(|l| if l < 8 { o0[k] } else { o1[k] });
         let valid = top.valid as u32 | (bottom.valid as u32) << 8;
         let c = clip::<F>(&cube, [o(0), o(1), o(2)], dirs16(&top.dirs, &bottom.dirs), None, valid);
-        let (start, ended) = if near > 0.0 { start_of(near, c.t0, c.len) } else { (F::ZERO, 0) };
+        let (start, ended) = start_of(near, c.t0, c.len);
         Seg16 {
             a: c.a,
             d: c.d,
@@ -209,8 +209,8 @@ impl SharedPacket for Seg16 {
     type V = F;
     type M = u16;
     // The framed dragon at 10 levels, one thread each, side by side: with
-    // AVX-512 0.95–0.99× the time (cubes), 0.95–0.96× (planes), with
-    // level of detail at 8 and 12 levels 0.98–0.99× and 0.99–1.00×; with
+    // AVX-512 0.94–1.01× the time (cubes), 0.95–0.96× (planes), with
+    // level of detail at 8 and 12 levels 0.98–0.99× and 0.99–1.03×; with
     // AVX2 alone 0.95–1.06× and 3 % more instructions, so only with AVX-512.
     const READ_AHEAD: bool = cfg!(target_feature = "avx512f");
     type Lod = Lod16;

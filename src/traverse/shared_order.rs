@@ -7,7 +7,7 @@
 //! brings its vector work per visit, the loop is the same step for step).
 
 use super::leaf::{half_of, LeafShape};
-use super::packet::{Entry, Stack, SHARED_STACK};
+use super::packet::{Entry, Stack, ENTRIES_READ_AHEAD, SHARED_STACK};
 use super::scalar::{push_back_to_front, sort_bits};
 use super::simd::{f32x8, lanes};
 use super::Counters;
@@ -119,7 +119,8 @@ pub(crate) trait SharedPacket {
     type V: Copy;
     type M: LaneBits;
     /// Whether the loop reads a node's descriptor when it pushes the node
-    /// rather than when it pops it ([`Entry::child_read`]).
+    /// rather than when it pops it ([`Entry::child_read`]), where the
+    /// build's entries carry it ([`ENTRIES_READ_AHEAD`]).
     const READ_AHEAD: bool;
     /// The level-of-detail lines ([`LodLines`] for eight rays).
     type Lod;
@@ -195,6 +196,8 @@ pub(crate) fn trace_shared<
     out: &mut P::Out,
 ) {
     let zero = P::M::ZERO;
+    // Without a descriptor in the entries a read-ahead would read zeros.
+    let ahead = P::READ_AHEAD && ENTRIES_READ_AHEAD;
     let mut s = seg.hit_root();
     let mut stack: Stack<Entry<P::V, P::M>, SHARED_STACK> = Stack::new();
     stack.push(seg.root(s));
@@ -209,9 +212,9 @@ pub(crate) fn trace_shared<
         // the node no larger than its pixel, it counts as a leaf unread.
         let small = if LOD && depth < stop_depth { P::lod_stops(lod, depth, tin, r) } else { zero };
         let read = depth < stop_depth && !(LOD && small == r);
-        // With `READ_AHEAD` every entry but the root's was read at its push.
+        // Reading ahead, every entry but the root's was read at its push.
         let tn = match read {
-            true if P::READ_AHEAD && depth != 0 => e.read_ahead(),
+            true if ahead && depth != 0 => e.read_ahead(),
             true => store.node(node),
             false => Descriptor::default(),
         };
@@ -281,7 +284,7 @@ pub(crate) fn trace_shared<
             }
             continue;
         }
-        let at = if P::READ_AHEAD && resident { store.siblings_at(tn.first_child) } else { 0 };
+        let at = if ahead && resident { store.siblings_at(tn.first_child) } else { 0 };
         // Back to front: ascending flipped index.
         while order != 0 {
             let i = order.trailing_zeros() as usize;
@@ -291,7 +294,7 @@ pub(crate) fn trace_shared<
             if m == zero {
                 continue;
             }
-            stack.push(if P::READ_AHEAD {
+            stack.push(if ahead {
                 e.child_read(store, &tn, resident, at, c, lo, hi, m)
             } else {
                 e.child(&tn, resident, c, lo, hi, m)
