@@ -695,7 +695,8 @@ fn a_scenes_mesh_settings_with_an_svo_model_are_reported_not_applied() {
 /// `render --stats --json` counts visits by depth, and they add up to its
 /// totals; `scalar` and `packet-fast` visit a ray's nodes at the same depths
 /// (the packet visits each node once for the rays in it), so their per-depth
-/// ray visits are equal.
+/// ray visits are equal. Only `packet-fast` makes visits in place, at most
+/// as many as its visits at each depth, and at the leaves most of them.
 #[test]
 fn stats_count_visits_by_depth_the_same_for_scalar_and_packets() {
     let d = tmp();
@@ -717,6 +718,17 @@ fn stats_count_visits_by_depth_the_same_for_scalar_and_packets() {
         let lanes: u64 = rows.iter().map(|r| r["active_lanes"].as_u64().unwrap()).sum();
         let per_ray = j["node_visits_per_ray"].as_f64().unwrap();
         assert!((lanes as f64 / (96.0 * 64.0) - per_ray).abs() < 1e-9, "{algo}: {lanes} against {per_ray}");
+        let in_place = |r: &serde_json::Value| r["in_place"].as_u64().unwrap();
+        for r in &rows {
+            assert!(in_place(r) <= r["visits"].as_u64().unwrap(), "{algo}: {r}");
+            if algo != "packet-fast" {
+                assert_eq!(in_place(r), 0, "{algo}: {r}");
+            }
+        }
+        if algo == "packet-fast" {
+            let leaves = rows.last().unwrap();
+            assert!(2 * in_place(leaves) > leaves["visits"].as_u64().unwrap(), "{algo}: {leaves}");
+        }
         rows.iter().map(|r| (r["depth"].clone(), r["active_lanes"].as_u64().unwrap())).collect::<Vec<_>>()
     };
     let scalar = rows("scalar");

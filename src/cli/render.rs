@@ -421,7 +421,11 @@ fn render<S: NodeStore>(
                 let share = 100.0 * c.visits as f64 / frame.lanes.visits.max(1) as f64;
                 let lanes = c.active_lanes as f64 / c.visits as f64;
                 let d = d.map_or("stand-in".to_string(), |d| d.to_string());
-                format!("{d} {} ({share:.1} %, {lanes:.2} lanes)", c.visits)
+                let place = match c.in_place {
+                    0 => String::new(),
+                    n => format!(", {n} in place"),
+                };
+                format!("{d} {} ({share:.1} %, {lanes:.2} lanes{place})", c.visits)
             })
             .collect();
         eprintln!("visits by depth: {}", rows.join(", "));
@@ -470,7 +474,7 @@ fn render<S: NodeStore>(
                 .iter()
                 .map(|(d, c)| {
                     let depth = d.map_or(serde_json::json!("stand-in"), |d| serde_json::json!(d));
-                    serde_json::json!({"depth": depth, "visits": c.visits, "active_lanes": c.active_lanes})
+                    serde_json::json!({"depth": depth, "visits": c.visits, "active_lanes": c.active_lanes, "in_place": c.in_place})
                 })
                 .collect();
         }

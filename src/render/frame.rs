@@ -260,6 +260,10 @@ impl<C: Counters> Counters for PixelCounters<'_, C> {
         }
     }
     #[inline(always)]
+    fn in_place(&mut self, depth: u32, lanes: u16) {
+        self.inner.in_place(depth, lanes);
+    }
+    #[inline(always)]
     fn split(&mut self) {
         self.inner.split();
     }

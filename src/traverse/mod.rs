@@ -110,6 +110,11 @@ pub trait Counters {
     /// was popped and processed for the rays in `lanes` (bit k: lane k of a
     /// packet of eight rays, or of sixteen in [`Traversal::trace16`]).
     fn visit(&mut self, depth: u32, lanes: u16);
+    /// Of those visits, one the shared-order loop made in place: a child hit
+    /// where its parent's visit found every ray stopping at its children,
+    /// without the push and pop a visit costs elsewhere (`packet-fast`'s
+    /// `stop_children`). Counted besides [`Counters::visit`], not instead.
+    fn in_place(&mut self, _depth: u32, _lanes: u16) {}
     /// A packet split into another sub-packet while regrouping.
     fn split(&mut self) {}
 }
@@ -147,6 +152,8 @@ pub const DEPTH_ROWS: usize = crate::util::morton::MAX_LEVELS as usize + 2;
 pub struct DepthCount {
     pub visits: u64,
     pub active_lanes: u64,
+    /// Of the visits, those made in place ([`Counters::in_place`]).
+    pub in_place: u64,
 }
 
 impl LaneCounters {
@@ -161,6 +168,7 @@ impl LaneCounters {
         for (a, b) in self.per_depth.iter_mut().zip(&other.per_depth) {
             a.visits += b.visits;
             a.active_lanes += b.active_lanes;
+            a.in_place += b.in_place;
         }
     }
 }
@@ -176,6 +184,9 @@ impl Counters for LaneCounters {
         let row = &mut self.per_depth[(depth as usize).min(DEPTH_ROWS - 1)];
         row.visits += 1;
         row.active_lanes += lanes.count_ones() as u64;
+    }
+    fn in_place(&mut self, depth: u32, _lanes: u16) {
+        self.per_depth[(depth as usize).min(DEPTH_ROWS - 1)].in_place += 1;
     }
     fn split(&mut self) {
         self.splits += 1;
@@ -329,6 +340,10 @@ impl<C: Counters> Counters for BottomHalf<'_, C> {
         self.inner.visit(depth, lanes << 8);
     }
     #[inline(always)]
+    fn in_place(&mut self, depth: u32, lanes: u16) {
+        self.inner.in_place(depth, lanes << 8);
+    }
+    #[inline(always)]
     fn split(&mut self) {
         self.inner.split();
     }
@@ -470,6 +485,10 @@ impl<C: Counters> Counters for LaneOf<'_, C> {
     fn visit(&mut self, depth: u32, _lanes: u16) {
         self.inner.visit(depth, self.lane);
     }
+    #[inline(always)]
+    fn in_place(&mut self, depth: u32, _lanes: u16) {
+        self.inner.in_place(depth, self.lane);
+    }
 }
 
 /// Casts single rays one at a time with traversal `T` (tests and tools).
@@ -597,15 +616,18 @@ mod counter_tests {
         a.visit(0, 0xff);
         a.visit(3, 0b101);
         a.visit(scalar::STAND_IN, 0b1);
+        a.in_place(scalar::STAND_IN, 0b1);
         let mut b = LaneCounters::default();
         b.visit(3, 0b10);
+        b.in_place(3, 0b10);
         b.visit(crate::util::morton::MAX_LEVELS, 0b11);
         a.add(&b);
         let rows = a.per_depth;
-        assert_eq!(rows[0], DepthCount { visits: 1, active_lanes: 8 });
-        assert_eq!(rows[3], DepthCount { visits: 2, active_lanes: 3 });
-        assert_eq!(rows[MAX_DEPTH_ROW], DepthCount { visits: 1, active_lanes: 2 });
-        assert_eq!(rows[DEPTH_ROWS - 1], DepthCount { visits: 1, active_lanes: 1 });
+        let row = |visits, active_lanes, in_place| DepthCount { visits, active_lanes, in_place };
+        assert_eq!(rows[0], row(1, 8, 0));
+        assert_eq!(rows[3], row(2, 3, 1));
+        assert_eq!(rows[MAX_DEPTH_ROW], row(1, 2, 0));
+        assert_eq!(rows[DEPTH_ROWS - 1], row(1, 1, 1));
         assert_eq!((a.visits, a.active_lanes), (5, 14));
         assert_eq!(rows.iter().map(|r| r.visits).sum::<u64>(), a.visits);
         assert_eq!(a.per_lane, [4, 3, 2, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0]);

@@ -169,10 +169,6 @@ impl SharedPacket for Segments {
         lod.stops(depth, tin, r)
     }
     #[inline(always)]
-    fn count<C: Counters>(counters: &mut C, depth: u32, r: u8) {
-        counters.visit(depth, r as u16);
-    }
-    #[inline(always)]
     fn record(&self, out: &mut [Hit; 8], node: u32, tin: f32x8, r: u8) {
         Segments::record(self, out, node, tin, r)
     }

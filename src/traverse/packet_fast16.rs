@@ -239,10 +239,6 @@ impl SharedPacket for Seg16 {
         lod.stops(depth, tin, r)
     }
     #[inline(always)]
-    fn count<C: Counters>(counters: &mut C, depth: u32, r: u16) {
-        counters.visit(depth, r);
-    }
-    #[inline(always)]
     fn record(&self, out: &mut [Hit; 16], node: u32, tin: F, mut r: u16) {
         let t = tin.to_array();
         while r != 0 {
@@ -428,18 +424,19 @@ mod tests {
 
     thread_local! {
         /// Blocks traced, those on the sixteen-lane path, lanes that hit.
-        static SEEN: std::cell::Cell<(u64, u64, u64)> = const { std::cell::Cell::new((0, 0, 0)) };
+        static SEEN: std::cell::Cell<(u64, u64, u64, u64)> = const { std::cell::Cell::new((0, 0, 0, 0)) };
     }
 
     /// Holds that many blocks since `before` took the sixteen-lane loop (three
     /// in four are built coherent), not the two-halves path, and (over
-    /// enough blocks) that their rays hit.
-    fn assert_exercised(before: (u64, u64, u64)) {
+    /// enough blocks) that their rays hit, some of them in place.
+    fn assert_exercised(before: (u64, u64, u64, u64)) {
         let now = SEEN.with(|c| c.get());
         let (blocks, shared, hits) = (now.0 - before.0, now.1 - before.1, now.2 - before.2);
+        let in_place = now.3 - before.3;
         assert!(
-            shared * 3 > blocks && (hits * 2 > blocks || blocks < 100),
-            "{blocks} blocks, {shared} shared, {hits} hits"
+            shared * 3 > blocks && (hits * 2 > blocks || blocks < 100) && (in_place > 0 || blocks < 100),
+            "{blocks} blocks, {shared} shared, {hits} hits, {in_place} visits in place"
         );
     }
 
@@ -460,8 +457,20 @@ mod tests {
             c.0 += 1;
             c.1 += shared_order16(&seg).is_some() as u64;
             c.2 += got.iter().filter(|h| h.is_hit()).count() as u64;
+            c.3 += counted.per_depth.iter().map(|d| d.in_place).sum::<u64>();
             SEEN.set(c)
         });
+        // In the sixteen-lane loop without level of detail a visit is made in
+        // place exactly where its node is at the stop depth (its parent's
+        // rays all stop at its children); the root has no parent.
+        let shared = shared_order16(&seg).is_some();
+        for (d, c) in counted.per_depth[..crate::traverse::DEPTH_ROWS - 1].iter().enumerate() {
+            if shared && top.lod == 0.0 {
+                let want = if d as u32 == stop && d > 0 { c.visits } else { 0 };
+                assert_eq!(c.in_place, want, "visits in place at depth {d}, stop {stop}: {top:?} {bottom:?}");
+            }
+            assert!(c.in_place <= c.visits, "depth {d}: {c:?}");
+        }
         let mut scalar_depths = [0u64; crate::traverse::DEPTH_ROWS];
         for (h, rays) in [top, bottom].into_iter().enumerate() {
             let mut cs = LaneCounters::default();

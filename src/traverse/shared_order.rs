@@ -100,14 +100,24 @@ pub(crate) trait LaneBits:
     Copy + Eq + std::ops::BitAnd<Output = Self> + std::ops::BitXor<Output = Self> + std::ops::BitXorAssign
 {
     const ZERO: Self;
+    /// The lanes as [`Counters`] take them (bit k: lane k).
+    fn bits(self) -> u16;
 }
 
 impl LaneBits for u8 {
     const ZERO: u8 = 0;
+    #[inline(always)]
+    fn bits(self) -> u16 {
+        self as u16
+    }
 }
 
 impl LaneBits for u16 {
     const ZERO: u16 = 0;
+    #[inline(always)]
+    fn bits(self) -> u16 {
+        self
+    }
 }
 
 /// A packet the shared-order loop ([`trace_shared`]) runs on: its rays'
@@ -135,8 +145,6 @@ pub(crate) trait SharedPacket {
     fn root(&self, r: Self::M) -> Entry<Self::V, Self::M>;
     /// [`LodLines::stops`].
     fn lod_stops(lod: &Self::Lod, depth: u32, tin: Self::V, r: Self::M) -> Self::M;
-    /// A visit of the rays of `r` at `depth`, for the counters.
-    fn count<C: Counters>(counters: &mut C, depth: u32, r: Self::M);
     /// [`Segments::record`].
     fn record(&self, out: &mut Self::Out, node: u32, tin: Self::V, r: Self::M);
     /// [`Segments::record_leaf`].
@@ -207,7 +215,7 @@ pub(crate) fn trace_shared<
         if r == zero {
             continue;
         }
-        P::count(counters, depth, r);
+        counters.visit(depth, r.bits());
         // As in the literal loop: at the stop depth, or where every ray finds
         // the node no larger than its pixel, it counts as a leaf unread.
         let small = if LOD && depth < stop_depth { P::lod_stops(lod, depth, tin, r) } else { zero };
@@ -336,7 +344,8 @@ fn stop_children<P: SharedPacket, L: LeafShape, S: NodeStore + ?Sized, C: Counte
             continue;
         }
         let child = e.child(tn, resident, c, tin, tout, m);
-        P::count(counters, child.depth, m);
+        counters.visit(child.depth, m.bits());
+        counters.in_place(child.depth, m.bits());
         // A shape needs the child's descriptor; cubes never read it.
         let (read, leaf) = match at {
             Some(at) => (true, store.sibling(at, child.node - tn.first_child)),
