@@ -515,6 +515,37 @@ mod tests {
         assert!(stand_ins > 0, "the budget left every child resident");
     }
 
+    /// Blocks the beam finds nothing in are written as missed without their
+    /// packets being cast: a view with the model in one corner equals the
+    /// plain frame, and a view away from it misses everywhere, both traced
+    /// over a frame that held hits, so every pixel is written.
+    #[test]
+    fn blocks_the_beam_finds_empty_are_written_as_misses() {
+        let root = crate::geom::RootCube { min: Vec3::splat(-1.0), size: 2.0 };
+        let t = random_tree(&mut Rng(53), root, 6, 80, 4);
+        let framed = Camera::framing(&root, 96, 64);
+        let corner = Camera::new(framed.eye, framed.target + Vec3::new(2.5, 1.5, 0.0), Vec3::Y, 40.0, 96, 64);
+        let away = Camera::new(framed.eye, framed.eye * 2.0, Vec3::Y, 40.0, 96, 64);
+        for &algo in Algo::ALL {
+            let targets = Targets { cost: true, ..Targets::default() };
+            let mut on = Frame::default();
+            trace_frame(algo, &t, &framed, 6, targets, &mut on);
+            assert!(on.hit_pixels() > 1000, "{}: {} hit pixels", algo.name(), on.hit_pixels());
+            trace_frame(algo, &t, &corner, 6, targets, &mut on);
+            let mut off = Frame::default();
+            trace_frame(algo, &t, &corner, 6, Targets { beam: false, ..targets }, &mut off);
+            let hits = off.hit_pixels();
+            assert!(hits > 0 && hits < off.index.len() / 2, "{}: {hits} hit pixels", algo.name());
+            assert_eq!(on.index, off.index, "{}", algo.name());
+            let bits = |f: &Frame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&on), bits(&off), "{}", algo.name());
+            trace_frame(algo, &t, &away, 6, targets, &mut on);
+            assert!(on.index.iter().all(|&i| i == crate::traverse::Hit::MISS_NODE), "{}", algo.name());
+            assert!(on.depth.iter().all(|&d| d == f32::INFINITY), "{}", algo.name());
+            assert!(on.cost.iter().all(|&c| c == 0), "{}", algo.name());
+        }
+    }
+
     #[test]
     fn start_distance_pulls_back_and_rounds_down() {
         assert_eq!(start_distance(f64::INFINITY, 1.0), f32::INFINITY);

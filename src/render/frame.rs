@@ -292,6 +292,15 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
         } else {
             0.0
         };
+        if near == f32::INFINITY {
+            // The beam pass found nothing the block's rays can hit, so every
+            // one misses, as each traversal would find from +∞
+            // (`Traversal::trace_from`): written here without setting their
+            // packets up (camera directions, segments), the work a traversal
+            // does before it sees that.
+            miss_block((block_x, block_x1), w, (&mut *index, &mut *depth, &mut *cost));
+            continue;
+        }
         if T::SIXTEEN {
             let span = (y0, block_x, block_x1);
             trace_block16::<T, L, S, C>(
@@ -320,6 +329,21 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
                 }
             }
         }
+    }
+}
+
+/// Marks columns `x0..x1` of a tile `w` pixels wide as missed in its
+/// targets (those it keeps): [`Hit::MISS`], and no visits.
+fn miss_block((x0, x1): (u32, u32), w: u32, (index, depth, cost): (&mut [u32], &mut [f32], &mut [u32])) {
+    let (w, x0, x1) = (w as usize, x0 as usize, x1 as usize);
+    for row in index.chunks_mut(w) {
+        row[x0..x1].fill(Hit::MISS.node);
+    }
+    for row in depth.chunks_mut(w) {
+        row[x0..x1].fill(Hit::MISS.t);
+    }
+    for row in cost.chunks_mut(w) {
+        row[x0..x1].fill(0);
     }
 }
 
