@@ -223,12 +223,14 @@ fn dist2_of_box(eye: DVec3, lo: DVec3, size: f64) -> f64 {
 /// and glam's `DVec3` arithmetic of one child in the same order, so the walk
 /// is the one a child at a time made, at a third of the instructions.
 struct Children {
-    x: [f64x4; 2],
-    y: [f64x4; 2],
-    z: [f64x4; 2],
     dist2: [f64; 8],
+    /// `dist2` as vectors, four slots each, for [`Children::nearer_than`].
+    dist2v: [f64x4; 2],
     /// Bit per slot: the pyramid may meet the child.
     touched: u8,
+    /// The node's corner and half edge, for [`Children::corner`].
+    lo: DVec3,
+    half: f64,
 }
 
 impl Children {
@@ -244,6 +246,7 @@ impl Children {
         let eye = frustum.eye;
         let [nx, ny, nz, positive] = frustum.lanes.map(|v| v.to_array());
         let mut dist2 = [0.0; 8];
+        let mut dist2v = [f64x4::ZERO; 2];
         let mut touched = 0u8;
         for v in 0..2 {
             let (rx, ry, rz) = (x[v] - s(eye.x), y[v] - s(eye.y), z[v] - s(eye.z));
@@ -253,6 +256,7 @@ impl Children {
             let (gx, gy, gz) = (gap(rx, x[v], eye.x), gap(ry, y[v], eye.y), gap(rz, z[v], eye.z));
             let d2 = gx * gx + gy * gy + gz * gz;
             dist2[4 * v..4 * v + 4].copy_from_slice(&d2.to_array());
+            dist2v[v] = d2;
             let mut all = f64x4::splat(f64::from_bits(u64::MAX));
             for i in 0..4 {
                 let side = s(nx[i]) * rx + s(ny[i]) * ry + s(nz[i]) * rz + s(half) * s(positive[i]);
@@ -260,19 +264,26 @@ impl Children {
             }
             touched |= (all.to_bitmask() as u8) << (4 * v);
         }
-        Children { x, y, z, dist2, touched }
+        Children { dist2, dist2v, touched, lo, half }
     }
 
     /// Bit per slot: the child is nearer than `best2`.
     #[inline(always)]
     fn nearer_than(&self, best2: f64) -> u8 {
-        (0..8).fold(0u8, |m, slot| m | ((self.dist2[slot] < best2) as u8) << slot)
+        // Lane by lane the `<` of each slot's f64 (false for NaN, as `<`).
+        let best = f64x4::splat(best2);
+        let [a, b] = self.dist2v.map(|d| d.simd_lt(best).to_bitmask() as u8);
+        a | b << 4
     }
 
+    /// The child's corner: the lanes' sums of [`Children::of`] in scalar
+    /// form (lo + half below each plane the slot is above, lo + 0 else),
+    /// cheaper than reading the lane out of its vector.
     #[inline(always)]
     fn corner(&self, slot: usize) -> DVec3 {
-        let (v, k) = (slot >> 2, slot & 3);
-        DVec3::new(self.x[v].to_array()[k], self.y[v].to_array()[k], self.z[v].to_array()[k])
+        let (lo, h) = (self.lo, self.half);
+        let off = |bit: usize| if slot & bit != 0 { 0.0 } else { h };
+        DVec3::new(lo.x + off(4), lo.y + off(2), lo.z + off(1))
     }
 }
 
@@ -335,6 +346,14 @@ mod tests {
                     .all(|i| frustum.normals[i].dot(clo - frustum.eye) + half * frustum.positive[i] >= 0.0);
                 assert_eq!(children.touched >> slot & 1 != 0, scalar, "slot {slot}");
                 seen[scalar as usize] += 1;
+            }
+            // The vector `nearer_than` is each slot's `<`, at a slot's own
+            // distance (a tie), around it and at the extremes.
+            for best2 in
+                children.dist2.iter().flat_map(|&d| [d, d * 1.5, d * 0.5]).chain([0.0, f64::INFINITY])
+            {
+                let want = (0..8).fold(0u8, |m, slot| m | ((children.dist2[slot] < best2) as u8) << slot);
+                assert_eq!(children.nearer_than(best2), want, "best² {best2}");
             }
         }
         assert!(seen[0] > 1000 && seen[1] > 1000, "both outcomes: {seen:?}");
