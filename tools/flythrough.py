@@ -24,6 +24,7 @@ present...), and the frame rate of the median frame: the figure to quote.
 import argparse
 import csv
 import math
+import signal
 import statistics
 import sys
 
@@ -89,4 +90,7 @@ def main():
 
 
 if __name__ == "__main__":
+    # Output piped into `head` and the like ends quietly, as a command-line
+    # tool's should, rather than with a BrokenPipeError traceback.
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     main()
