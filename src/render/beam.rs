@@ -277,8 +277,9 @@ impl Children {
     }
 
     /// The child's corner: the lanes' sums of [`Children::of`] in scalar
-    /// form (lo + half below each plane the slot is above, lo + 0 else),
-    /// cheaper than reading the lane out of its vector.
+    /// form (on each axis lo + half for the upper child, whose slot bit is
+    /// clear, and lo + 0 for the lower), cheaper than reading the lane out
+    /// of its vector.
     #[inline(always)]
     fn corner(&self, slot: usize) -> DVec3 {
         let (lo, h) = (self.lo, self.half);
