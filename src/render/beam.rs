@@ -204,7 +204,7 @@ pub fn block_bound<S: NodeStore + ?Sized>(
         for i in (0..8).rev() {
             let slot = i ^ code;
             if keep & (1 << slot) != 0 {
-                stack.push((tn.child(slot), depth + 1, children.corner(slot), children.dist2[slot]));
+                stack.push((tn.child(slot), depth + 1, children.corner(slot), children.dist2(slot)));
             }
         }
     }
@@ -223,9 +223,8 @@ fn dist2_of_box(eye: DVec3, lo: DVec3, size: f64) -> f64 {
 /// and glam's `DVec3` arithmetic of one child in the same order, so the walk
 /// is the one a child at a time made, at a third of the instructions.
 struct Children {
-    dist2: [f64; 8],
-    /// `dist2` as vectors, four slots each, for [`Children::nearer_than`].
-    dist2v: [f64x4; 2],
+    /// The children's squared distances from the eye, four slots per vector.
+    dist2: [f64x4; 2],
     /// Bit per slot: the pyramid may meet the child.
     touched: u8,
     /// The node's corner and half edge, for [`Children::corner`].
@@ -245,8 +244,7 @@ impl Children {
         let z = [s(lo.z) + f64x4::new([h, zero, h, zero]); 2];
         let eye = frustum.eye;
         let [nx, ny, nz, positive] = frustum.lanes.map(|v| v.to_array());
-        let mut dist2 = [0.0; 8];
-        let mut dist2v = [f64x4::ZERO; 2];
+        let mut dist2 = [f64x4::ZERO; 2];
         let mut touched = 0u8;
         for v in 0..2 {
             let (rx, ry, rz) = (x[v] - s(eye.x), y[v] - s(eye.y), z[v] - s(eye.z));
@@ -255,8 +253,7 @@ impl Children {
             let gap = |r: f64x4, c: f64x4, e: f64| max(max(r, s(e) - (c + s(half))), f64x4::ZERO);
             let (gx, gy, gz) = (gap(rx, x[v], eye.x), gap(ry, y[v], eye.y), gap(rz, z[v], eye.z));
             let d2 = gx * gx + gy * gy + gz * gz;
-            dist2[4 * v..4 * v + 4].copy_from_slice(&d2.to_array());
-            dist2v[v] = d2;
+            dist2[v] = d2;
             let mut all = f64x4::splat(f64::from_bits(u64::MAX));
             for i in 0..4 {
                 let side = s(nx[i]) * rx + s(ny[i]) * ry + s(nz[i]) * rz + s(half) * s(positive[i]);
@@ -264,7 +261,7 @@ impl Children {
             }
             touched |= (all.to_bitmask() as u8) << (4 * v);
         }
-        Children { dist2, dist2v, touched, lo, half }
+        Children { dist2, touched, lo, half }
     }
 
     /// Bit per slot: the child is nearer than `best2`.
@@ -272,8 +269,14 @@ impl Children {
     fn nearer_than(&self, best2: f64) -> u8 {
         // Lane by lane the `<` of each slot's f64 (false for NaN, as `<`).
         let best = f64x4::splat(best2);
-        let [a, b] = self.dist2v.map(|d| d.simd_lt(best).to_bitmask() as u8);
+        let [a, b] = self.dist2.map(|d| d.simd_lt(best).to_bitmask() as u8);
         a | b << 4
+    }
+
+    /// The child's squared distance from the eye: one load from the vectors.
+    #[inline(always)]
+    fn dist2(&self, slot: usize) -> f64 {
+        bytemuck::cast_ref::<[f64x4; 2], [f64; 8]>(&self.dist2)[slot]
     }
 
     /// The child's corner: the lanes' sums of [`Children::of`] in scalar
@@ -342,7 +345,7 @@ mod tests {
                     children.corner(slot).to_array().map(f64::to_bits),
                     clo.to_array().map(f64::to_bits)
                 );
-                assert_eq!(children.dist2[slot].to_bits(), dist2_of_box(frustum.eye, clo, half).to_bits());
+                assert_eq!(children.dist2(slot).to_bits(), dist2_of_box(frustum.eye, clo, half).to_bits());
                 let scalar = (0..4)
                     .all(|i| frustum.normals[i].dot(clo - frustum.eye) + half * frustum.positive[i] >= 0.0);
                 assert_eq!(children.touched >> slot & 1 != 0, scalar, "slot {slot}");
@@ -350,10 +353,11 @@ mod tests {
             }
             // The vector `nearer_than` is each slot's `<`, at a slot's own
             // distance (a tie), around it and at the extremes.
-            for best2 in
-                children.dist2.iter().flat_map(|&d| [d, d * 1.5, d * 0.5]).chain([0.0, f64::INFINITY])
+            for best2 in (0..8)
+                .flat_map(|s| [1.0, 1.5, 0.5].map(|f| children.dist2(s) * f))
+                .chain([0.0, f64::INFINITY])
             {
-                let want = (0..8).fold(0u8, |m, slot| m | ((children.dist2[slot] < best2) as u8) << slot);
+                let want = (0..8).fold(0u8, |m, slot| m | ((children.dist2(slot) < best2) as u8) << slot);
                 assert_eq!(children.nearer_than(best2), want, "best² {best2}");
             }
         }

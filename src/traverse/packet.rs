@@ -25,7 +25,7 @@
 //! whose rays move both ways along an axis).
 
 use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
-use super::scalar::{lod_coef, push_back_to_front, STACK_SIZE, STAND_IN, TINY};
+use super::scalar::{lod_coef, push_back_to_front, voxel_origin, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin, Floats};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
 use crate::geom::{child_planes, RootCube};
@@ -61,24 +61,33 @@ pub(crate) struct Entry<V = f32x8, M = u8> {
 /// loop can read ahead only where the entries hold what it read.
 pub(crate) const ENTRIES_READ_AHEAD: bool = cfg!(target_feature = "avx512f");
 
-impl Entry {
-    /// The root's entry for the rays of `r`.
+impl<V: Floats, M: Copy> Entry<V, M> {
+    /// The root's entry for the rays of `r`, each from its lane of `tin` (0,
+    /// or where the beam pass starts it) to the root's far side.
     #[inline(always)]
-    pub fn root(r: u8) -> Entry {
+    pub fn root(tin: V, r: M) -> Entry<V, M> {
+        Entry::new(tin, V::ONE, 0, 0, [0.0; 3], r)
+    }
+}
+
+impl<V: Copy, M: Copy> Entry<V, M> {
+    /// An entry with no read-ahead descriptor (zeros, in the builds whose
+    /// entries carry one: [`Entry::child_read`] fills it in): the one place
+    /// that names the build's fields.
+    #[inline(always)]
+    fn new(tin: V, tout: V, node: u32, depth: u32, planes: [f32; 3], r: M) -> Entry<V, M> {
         Entry {
-            tin: f32x8::ZERO,
-            tout: f32x8::ONE,
-            node: 0,
-            depth: 0,
-            planes: [0.0; 3],
+            tin,
+            tout,
+            node,
+            depth,
+            planes,
             r,
             #[cfg(target_feature = "avx512f")]
             tn: Descriptor::default(),
         }
     }
-}
 
-impl<V: Copy, M: Copy> Entry<V, M> {
     /// The entry for child `slot` of the node `node` (`tn`) of this entry, or a
     /// stand-in for it (a hit on the node itself) when the children's page is
     /// not resident.
@@ -86,27 +95,9 @@ impl<V: Copy, M: Copy> Entry<V, M> {
     pub fn child(&self, tn: &Descriptor, resident: bool, slot: usize, tin: V, tout: V, r: M) -> Entry<V, M> {
         if resident {
             let planes = child_planes(self.planes, self.depth, slot);
-            Entry {
-                tin,
-                tout,
-                node: tn.child(slot),
-                depth: self.depth + 1,
-                planes,
-                r,
-                #[cfg(target_feature = "avx512f")]
-                tn: Descriptor::default(),
-            }
+            Entry::new(tin, tout, tn.child(slot), self.depth + 1, planes, r)
         } else {
-            Entry {
-                tin,
-                tout,
-                node: self.node,
-                depth: STAND_IN,
-                planes: self.planes,
-                r,
-                #[cfg(target_feature = "avx512f")]
-                tn: Descriptor::default(),
-            }
+            Entry::new(tin, tout, self.node, STAND_IN, self.planes, r)
         }
     }
 
@@ -300,13 +291,6 @@ fn dirs8(dirs: &[Vec3; 8]) -> [[f32; 8]; 3] {
     v
 }
 
-/// A ray origin in the voxel space of [`clip`], where the root is [−1, 1]³:
-/// [`Segment::new`](super::scalar::Segment::new)'s transform.
-#[inline(always)]
-pub(crate) fn voxel_origin(cube: &RootCube, p: Vec3) -> [f32; 3] {
-    ((p - cube.min) * (2.0 / cube.size) - Vec3::ONE).to_array()
-}
-
 /// Where rays clipped to the root ([`Clip`]) start at world distance `near`
 /// ([`Segments::start_at`]): the root's t_in per lane, and the lanes whose
 /// segments end by then; at most 0, from the root's entry, none ending.
@@ -327,7 +311,7 @@ impl Segments {
     #[inline(always)]
     pub fn new<S: NodeStore + ?Sized>(store: &S, rays: &RayPacket) -> Segments {
         let cube = store.root_cube();
-        let o = voxel_origin(&cube, rays.origin).map(f32x8::splat);
+        let o = voxel_origin(&cube, rays.origin).to_array().map(f32x8::splat);
         let d = dirs8(&rays.dirs);
         Segments::of(clip(&cube, o, |l, k| d[k][l], None, rays.valid as u32))
     }
@@ -338,7 +322,7 @@ impl Segments {
     #[inline(always)]
     pub fn new_secondary<S: NodeStore + ?Sized>(store: &S, rays: &SecondaryPacket) -> Segments {
         let cube = store.root_cube();
-        let o = rays.origins.map(|p| voxel_origin(&cube, p));
+        let o = rays.origins.map(|p| voxel_origin(&cube, p).to_array());
         let o = [0, 1, 2].map(|k| f32x8::new(o.map(|p| p[k])));
         let t_max = Some(f32x8::new(rays.t_max));
         let d = dirs8(&rays.dirs);
@@ -595,7 +579,7 @@ pub(crate) fn trace_literal<L: LeafShape, const LOD: bool, S: NodeStore + ?Sized
         return out;
     }
     let mut stack: Stack<Entry, PACKET_STACK> = Stack::new();
-    stack.push(Entry { tin: seg.start, ..Entry::root(s) });
+    stack.push(Entry::root(seg.start, s));
     let [ax, ay, az] = seg.a;
     let [dx, dy, dz] = seg.d;
     let [ix, iy, iz] = seg.inv;

@@ -162,7 +162,7 @@ impl SharedPacket for Segments {
     }
     #[inline(always)]
     fn root(&self, r: u8) -> Entry {
-        Entry { tin: self.start, ..Entry::root(r) }
+        Entry::root(self.start, r)
     }
     #[inline(always)]
     fn lod_stops(lod: &LodLines, depth: u32, tin: f32x8, r: u8) -> u8 {

@@ -22,8 +22,8 @@
 //! ways along an axis are traced as two eight-ray packets.
 
 use super::leaf::{cell_span8, half_of, LeafShape};
-use super::packet::{clip, leaf_shape, start_of, voxel_origin, Entry, Lanes};
-use super::scalar::lod_coef;
+use super::packet::{clip, leaf_shape, start_of, Entry, Lanes};
+use super::scalar::{lod_coef, voxel_origin};
 use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
 use super::simd::{f32x8, Floats};
 use super::{Counters, Hit, RayPacket};
@@ -72,7 +72,8 @@ impl Seg16 {
     #[inline(always)]
     fn new<S: NodeStore + ?Sized>(store: &S, top: &RayPacket, bottom: &RayPacket, near: f32) -> Seg16 {
         let cube = store.root_cube();
-        let (o0, o1) = (voxel_origin(&cube, top.origin), voxel_origin(&cube, bottom.origin));
+        let (o0, o1) =
+            (voxel_origin(&cube, top.origin).to_array(), voxel_origin(&cube, bottom.origin).to_array());
         let o = |k: usize| F::from_fn(|l| if l < 8 { o0[k] } else { o1[k] });
         let valid = top.valid as u32 | (bottom.valid as u32) << 8;
         let c = clip::<F>(&cube, [o(0), o(1), o(2)], dirs16(&top.dirs, &bottom.dirs), None, valid);
@@ -223,16 +224,7 @@ impl SharedPacket for Seg16 {
     }
     #[inline(always)]
     fn root(&self, r: u16) -> E16 {
-        E16 {
-            tin: self.start,
-            tout: F::ONE,
-            node: 0,
-            depth: 0,
-            planes: [0.0; 3],
-            r,
-            #[cfg(target_feature = "avx512f")]
-            tn: Descriptor::default(),
-        }
+        E16::root(self.start, r)
     }
     #[inline(always)]
     fn lod_stops(lod: &Lod16, depth: u32, tin: F, r: u16) -> u16 {
@@ -423,7 +415,8 @@ mod tests {
     use proptest::prelude::{any, proptest, ProptestConfig};
 
     thread_local! {
-        /// Blocks traced, those on the sixteen-lane path, lanes that hit.
+        /// Blocks traced, those on the sixteen-lane path, lanes that hit,
+        /// visits made in place.
         static SEEN: std::cell::Cell<(u64, u64, u64, u64)> = const { std::cell::Cell::new((0, 0, 0, 0)) };
     }
 

@@ -97,9 +97,8 @@ impl Segment {
     /// direction with the positions), so `t_max` clips it as it is.
     #[inline(always)]
     fn clipped<const BOUNDED: bool>(cube: &RootCube, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Segment> {
-        let s = 2.0 / cube.size;
-        let o = (origin - cube.min) * s - Vec3::ONE;
-        let dv = dir * s;
+        let o = voxel_origin(cube, origin);
+        let dv = dir * (2.0 / cube.size);
         let (t0, mut t1) = clip_root(&VOXEL_ROOT, o, dv)?;
         if BOUNDED {
             t1 = t1.min(t_max);
@@ -149,6 +148,14 @@ impl Segment {
     pub fn world_t(&self, t: f32) -> f32 {
         self.t0 + t * self.len
     }
+}
+
+/// A ray origin in voxel space, where the root is [−1, 1]³: the transform
+/// every traversal's set-up starts from (the packets' `packet::clip` too),
+/// so that all of them place a ray's start with the same operations.
+#[inline(always)]
+pub(crate) fn voxel_origin(cube: &RootCube, p: Vec3) -> Vec3 {
+    (p - cube.min) * (2.0 / cube.size) - Vec3::ONE
 }
 
 /// The per-packet factor k = lod / size of the level-of-detail line, one

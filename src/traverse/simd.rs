@@ -151,8 +151,7 @@ pub fn as_i(mask: f32x8) -> i32x8 {
 /// is set).
 #[inline(always)]
 pub fn mask_of(bits: u8) -> f32x8 {
-    const LANE_BITS: i32x8 = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
-    bytemuck::cast((i32x8::splat(bits as i32) & LANE_BITS).simd_eq(LANE_BITS))
+    <f32x8 as Floats>::mask_of(bits as u32)
 }
 
 /// Lane-wise min and max. The traversals never feed them NaN in a lane whose
