@@ -51,9 +51,10 @@
 //! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
 //! segment and the leaf's cell from its own frame.
 
-use super::simd::f32x8;
+use super::simd::{f32x8, Floats};
 use crate::geom::{oct_decode_l1, ParentSlab, PARENT_SLAB_STEPS};
 use crate::octree::{Descriptor, NodeStore};
+use wide::f32x16;
 
 /// The shapes `--leaf` can name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -124,6 +125,21 @@ pub trait LeafShape: Send + Sync + 'static {
         _centre: [f32; 3],
         _half: f32,
     ) -> Option<Self::Prepared> {
+        None
+    }
+    /// [`LeafShape::test`] on sixteen lanes at once, where the shape has a
+    /// vector form ([`Plane`]'s): the lanes whose segment a + t·d, t ∈
+    /// [`tin`, `tout`], meets the shape, as bits, and where (other lanes:
+    /// any value), each lane with the scalar test's operations on its bits.
+    /// `None` where the shape has none: the packet then tests lane by lane.
+    #[inline(always)]
+    fn test16(
+        _leaf: &Self::Prepared,
+        _a: &[f32x16; 3],
+        _d: &[f32x16; 3],
+        _tin: f32x16,
+        _tout: f32x16,
+    ) -> Option<(u32, f32x16)> {
         None
     }
     /// [`LeafShape::prepare`] and [`LeafShape::test`] at once.
@@ -216,6 +232,16 @@ impl LeafShape for Plane {
         let (lo, hi) = (p.lo as f32, (p.lo as i16 + p.thick as i16) as f32);
         Some(PreparedSlab(Some((n, c, lo * unit - SLAB_SLACK, hi * unit + SLAB_SLACK))))
     }
+    #[inline(always)]
+    fn test16(
+        leaf: &PreparedSlab,
+        a: &[f32x16; 3],
+        d: &[f32x16; 3],
+        tin: f32x16,
+        tout: f32x16,
+    ) -> Option<(u32, f32x16)> {
+        Some(slab_lanes(leaf, a, d, tin, tout))
+    }
     #[inline]
     fn test(leaf: &PreparedSlab, a: [f32; 3], d: [f32; 3], tin: f32, tout: f32) -> Option<f32> {
         let Some((n, c, lo, hi)) = leaf.0 else {
@@ -244,6 +270,37 @@ impl LeafShape for Plane {
         let t = tin + (tout - tin) * f;
         Some(if t > tout { tout } else { t })
     }
+}
+
+/// [`Plane::test`] on every lane at once, operation for operation (its
+/// comments say why each is there): the lanes that meet the slab, as bits,
+/// and their parameters. The scalar test branches on where the segment's
+/// ends lie, which a packet's lanes decide differently; here every lane
+/// takes every step and the masks choose.
+#[inline(always)]
+fn slab_lanes<V: Floats>(leaf: &PreparedSlab, a: &[V; 3], d: &[V; 3], tin: V, tout: V) -> (u32, V) {
+    let Some((n, c, lo, hi)) = leaf.0 else {
+        return (u32::MAX, tin);
+    };
+    let s = V::splat;
+    let along = |t: V| {
+        let p = [a[0] + t * d[0] - s(c[0]), a[1] + t * d[1] - s(c[1]), a[2] + t * d[2] - s(c[2])];
+        s(n[0]) * p[0] + s(n[1]) * p[1] + s(n[2]) * p[2]
+    };
+    let (s_in, s_out) = (along(tin), along(tout));
+    let (lo, hi) = (s(lo), s(hi));
+    let inside = s_in.simd_ge(lo) & s_in.simd_le(hi);
+    let above = s_in.simd_gt(hi);
+    let miss =
+        (above.bits() & s_out.simd_gt(hi).bits()) | (s_in.simd_lt(lo).bits() & s_out.simd_lt(lo).bits());
+    let bound = above.select(hi, lo);
+    // f32::clamp(0, 1) as its two compares.
+    let f = (bound - s_in) / (s_out - s_in);
+    let f = f.simd_lt(V::ZERO).select(V::ZERO, f);
+    let f = f.simd_gt(V::ONE).select(V::ONE, f);
+    let t = tin + (tout - tin) * f;
+    let t = t.simd_gt(tout).select(tout, t);
+    (inside.bits() | !miss, inside.select(tin, t))
 }
 
 /// What a ray does at an inner node that has a shape ([`LeafShape::parent`]).
@@ -779,6 +836,69 @@ mod tests {
                 assert!(hits > rays.len() / 8, "{what}, parent slabs: only {hits} hits");
             }
         }
+    }
+
+    /// The sixteen-lane slab test is the scalar one, lane by lane and bit
+    /// for bit: random segments and slabs, and the cases the scalar test
+    /// branches on — an end exactly on a bound, both ends beyond one bound,
+    /// segments of zero length, directions with zero components, the
+    /// slab's own plane, and cube leaves.
+    #[test]
+    fn the_sixteen_lane_slab_test_is_the_scalar_one() {
+        let mut rng = Rng(0x51ab_1616);
+        let axes = [Vec3::X, Vec3::Y, Vec3::Z, Vec3::NEG_X, Vec3::new(1.0, -1.0, 0.0).normalize()];
+        let (mut met, mut missed) = (0, 0);
+        for trial in 0..4000 {
+            let n = if rng.below(2) == 0 { axes[rng.below(5) as usize] } else { rng.dir() };
+            let m = oct_decode_l1(oct_encode(n)).to_array();
+            let c = [rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5];
+            let mut lanes = [([0f32; 3], [0f32; 3], 0f32, 0f32); 16];
+            for (k, lane) in lanes.iter_mut().enumerate() {
+                let a = [rng.f32() * 2.0 - 1.0, rng.f32() * 2.0 - 1.0, rng.f32() * 2.0 - 1.0];
+                let mut d = (rng.dir() * (rng.f32() * 2.0)).to_array();
+                if k % 5 == 1 {
+                    d[rng.below(3) as usize] = 0.0;
+                }
+                if k % 7 == 2 {
+                    d = [0.0; 3];
+                }
+                let (t0, t1) = (rng.f32(), rng.f32());
+                let (tin, tout) = if k % 6 == 3 { (t0, t0) } else { (t0.min(t1), t0.max(t1)) };
+                *lane = (a, d, tin, tout);
+            }
+            let along = |(a, d, _, _): ([f32; 3], [f32; 3], f32, f32), t: f32| {
+                let p = [a[0] + t * d[0] - c[0], a[1] + t * d[1] - c[1], a[2] + t * d[2] - c[2]];
+                m[0] * p[0] + m[1] * p[1] + m[2] * p[2]
+            };
+            let (x, y) = (rng.f32() - 0.5, rng.f32() * 0.2);
+            // Bounds exactly on some lanes' ends now and then (lane 2 has no
+            // direction, lane 1 a zero component, lane 0 neither).
+            let (lo, hi) = match trial % 6 {
+                0 => (along(lanes[2], lanes[2].2), along(lanes[2], lanes[2].2) + y),
+                1 => (along(lanes[1], lanes[1].3) - y, along(lanes[1], lanes[1].3)),
+                2 => (along(lanes[0], lanes[0].2), along(lanes[0], lanes[0].2) + y),
+                3 => (x, x),
+                _ => (x, x + y),
+            };
+            let slab = if trial % 11 == 0 { PreparedSlab(None) } else { PreparedSlab(Some((m, c, lo, hi))) };
+            let v = |f: &dyn Fn(usize) -> f32| f32x16::from(std::array::from_fn::<f32, 16, _>(f));
+            let a = [0, 1, 2].map(|i| v(&|k| lanes[k].0[i]));
+            let d = [0, 1, 2].map(|i| v(&|k| lanes[k].1[i]));
+            let (tin, tout) = (v(&|k| lanes[k].2), v(&|k| lanes[k].3));
+            let (bits, t) = Plane::test16(&slab, &a, &d, tin, tout).unwrap();
+            let t = t.to_array();
+            for (k, &(a, d, tin, tout)) in lanes.iter().enumerate() {
+                let want = Plane::test(&slab, a, d, tin, tout);
+                assert_eq!(bits & (1 << k) != 0, want.is_some(), "trial {trial}, lane {k}");
+                if let Some(w) = want {
+                    assert_eq!(t[k].to_bits(), w.to_bits(), "trial {trial}, lane {k}: {} against {w}", t[k]);
+                    met += 1;
+                } else {
+                    missed += 1;
+                }
+            }
+        }
+        assert!(met > 10_000 && missed > 10_000, "{met} met, {missed} missed");
     }
 
     /// Rays lying exactly in a plane leaf's plane (an axis-aligned one, so

@@ -258,6 +258,19 @@ impl SharedPacket for Seg16 {
             self.record(out, node, tin, r);
             return r;
         };
+        // All lanes at once where the shape has a vector form and an f32x16
+        // operation is one instruction. Plane leaves, runs alternating with
+        // lane by lane, 2 threads: with AVX-512 0.943× the time (the 11k-
+        // triangle dragon at 8 levels, 5.0 lanes a leaf visit) and 0.961×
+        // (the full one at 10, 1.1 lanes); with AVX2 alone 0.966× and 1.012×
+        // (1 % more instructions there), so only with AVX-512.
+        if cfg!(target_feature = "avx512f") {
+            if let Some((met, t)) = L::test16(&shape, &self.a, &self.d, tin, tout) {
+                let hit = r & met as u16;
+                self.record(out, node, t, hit);
+                return hit;
+            }
+        }
         let (ti, to) = (tin.to_array(), tout.to_array());
         let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
         lanes_of.leaf::<L>(&shape, node, |k| self.ray(k), r as u32, out) as u16
