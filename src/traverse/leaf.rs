@@ -346,6 +346,14 @@ pub fn parent_hit<L: LeafShape>(
     let p = [a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]];
     let slot =
         ((p[0] < centre[0]) as usize) << 2 | ((p[1] < centre[1]) as usize) << 1 | (p[2] < centre[2]) as usize;
+    parent_cell(tn, node, resident, slot, t)
+}
+
+/// [`parent_hit`] for a ray that meets the parent slab at `t` in the cell of
+/// child `slot`: a hit there, or a walk of the children where the node has
+/// no such child.
+#[inline(always)]
+pub(crate) fn parent_cell(tn: &Descriptor, node: u32, resident: bool, slot: usize, t: f32) -> ParentHit {
     if !tn.has_child(slot) {
         ParentHit::Descend
     } else if resident {

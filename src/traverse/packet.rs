@@ -519,16 +519,25 @@ impl<const N: usize> Lanes<'_, N> {
             let k = r.trailing_zeros() as usize;
             r &= r - 1;
             let (a, d) = ray(k);
-            match parent_hit::<L>(shape, tn, node, resident, centre, a, d, (self.ti[k], self.to[k])) {
-                ParentHit::Miss => {}
-                ParentHit::Hit(node, t) => {
-                    out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
-                    hit |= 1 << k;
-                }
-                ParentHit::Descend => descend |= 1 << k,
-            }
+            let outcome = parent_hit::<L>(shape, tn, node, resident, centre, a, d, (self.ti[k], self.to[k]));
+            let (h, w) = self.parent_outcome(out, k, outcome);
+            (hit, descend) = (hit | h, descend | w);
         }
         (hit, descend)
+    }
+
+    /// Lane `k`'s outcome at a parent slab, recorded where it is a hit: the
+    /// lane's bit for the rays hit and for those that walk the children.
+    #[inline(always)]
+    pub fn parent_outcome(&self, out: &mut [Hit; N], k: usize, outcome: ParentHit) -> (u32, u32) {
+        match outcome {
+            ParentHit::Miss => (0, 0),
+            ParentHit::Hit(node, t) => {
+                out[k] = Hit { node, t: self.t0[k] + t * self.len[k] };
+                (1 << k, 0)
+            }
+            ParentHit::Descend => (0, 1 << k),
+        }
     }
 }
 

@@ -21,7 +21,7 @@
 //! the tests hold it to that on hard packets. Packets whose rays move both
 //! ways along an axis are traced as two eight-ray packets.
 
-use super::leaf::{cell_span8, half_of, LeafShape};
+use super::leaf::{cell_span8, half_of, parent_cell, LeafShape};
 use super::packet::{clip, leaf_shape, start_of, Entry, Lanes};
 use super::scalar::{lod_coef, voxel_origin};
 use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
@@ -309,6 +309,28 @@ impl SharedPacket for Seg16 {
         }
         let to = tout.to_array();
         let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
+        // All lanes at once, as at the leaves (`record_leaf`): the plane leaf
+        // dragon of 11k triangles at 8 levels, runs alternating, 2 threads,
+        // 0.87–0.92× the time of the lane loop, the full one at 10 1.00×.
+        if cfg!(target_feature = "avx512f") {
+            if let Some((met, t)) = L::test16(shape, &self.a, &self.d, F::new(ti), tout) {
+                // The child cell of each hit point, as `parent_hit` finds it.
+                let below =
+                    [0, 1, 2].map(|i| bits16((self.a[i] + t * self.d[i]).simd_lt(F::splat(centre[i]))));
+                let t = t.to_array();
+                let (mut hit, mut descend) = (0, 0);
+                let mut m = r as u32 & met;
+                while m != 0 {
+                    let k = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let bit = |b: u16| ((b >> k) & 1) as usize;
+                    let slot = bit(below[0]) << 2 | bit(below[1]) << 1 | bit(below[2]);
+                    let (h, w) = lanes_of.parent_outcome(out, k, parent_cell(tn, node, resident, slot, t[k]));
+                    (hit, descend) = (hit | h, descend | w);
+                }
+                return (hit as u16, descend as u16);
+            }
+        }
         let node_of = (tn, node, resident, centre);
         let (hit, descend) = lanes_of.parent::<L>(shape, node_of, |k| self.ray(k), r as u32, out);
         (hit as u16, descend as u16)
