@@ -399,15 +399,28 @@ pub fn cell_span8(
     centre: [f32; 3],
     half: f32,
 ) -> (f32x8, f32x8) {
-    let (mut tin, mut tout) = (f32x8::ZERO, f32x8::ONE);
-    let h = f32x8::splat(half);
+    cell_span_lanes(a, d, inv, centre, half)
+}
+
+/// [`cell_span`] on every lane, at any width: compares and blends, which
+/// give each lane the scalar's bits.
+#[inline(always)]
+pub(crate) fn cell_span_lanes<V: Floats>(
+    a: &[V; 3],
+    d: &[V; 3],
+    inv: &[V; 3],
+    centre: [f32; 3],
+    half: f32,
+) -> (V, V) {
+    let (mut tin, mut tout) = (V::ZERO, V::ONE);
+    let h = V::splat(half);
     for k in 0..3 {
-        let c = f32x8::splat(centre[k]);
+        let c = V::splat(centre[k]);
         let ta = (c - h - a[k]) * inv[k];
         let tb = (c + h - a[k]) * inv[k];
         let swap = tb.simd_lt(ta);
         let (near, far) = (swap.select(tb, ta), swap.select(ta, tb));
-        let moving = d[k].simd_ne(f32x8::ZERO);
+        let moving = d[k].simd_ne(V::ZERO);
         tin = (moving & near.simd_gt(tin)).select(near, tin);
         tout = (moving & far.simd_lt(tout)).select(far, tout);
     }
@@ -907,6 +920,59 @@ mod tests {
             }
         }
         assert!(met > 10_000 && missed > 10_000, "{met} met, {missed} missed");
+    }
+
+    /// A cell's span on eight and sixteen lanes is the scalar one bit for
+    /// bit, for segments with zero direction components, segments that miss
+    /// the cell, and the cell's faces at the segment's ends.
+    #[test]
+    fn cell_spans_on_lanes_are_the_scalar_ones() {
+        let mut rng = Rng(0xce11_5a17);
+        for trial in 0..4000 {
+            let half = [1.0, 0.5, 0.125, 1.0 / 1024.0][rng.below(4) as usize];
+            let centre = [0, 1, 2].map(|_| (rng.below(9) as f32 - 4.0) * half * 0.5);
+            let lanes: [([f32; 3], [f32; 3], [f32; 3]); 16] = std::array::from_fn(|k| {
+                let mut a = [0, 1, 2].map(|_| rng.f32() * 2.0 - 1.0);
+                if k % 4 == 0 {
+                    a[rng.below(3) as usize] = centre[0] - half;
+                }
+                let mut d = (rng.dir() * (0.1 + rng.f32() * 2.0)).to_array();
+                if k % 3 == 1 {
+                    d[rng.below(3) as usize] = 0.0;
+                }
+                let inv = d.map(|x| 1.0 / x);
+                (a, d, inv)
+            });
+            let want = lanes.map(|(a, d, inv)| cell_span(a, d, inv, centre, half));
+            let v = |i: usize, j: usize| {
+                f32x16::from(std::array::from_fn::<f32, 16, _>(|k| {
+                    [lanes[k].0, lanes[k].1, lanes[k].2][i][j]
+                }))
+            };
+            let [a, d, inv] = [0, 1, 2].map(|i| [0, 1, 2].map(|j| v(i, j)));
+            let (tin, tout) = cell_span_lanes(&a, &d, &inv, centre, half);
+            let v8 = |i: usize, j: usize| {
+                f32x8::from(std::array::from_fn::<f32, 8, _>(|k| [lanes[k].0, lanes[k].1, lanes[k].2][i][j]))
+            };
+            let [a8, d8, inv8] = [0, 1, 2].map(|i| [0, 1, 2].map(|j| v8(i, j)));
+            let (tin8, tout8) = cell_span8(&a8, &d8, &inv8, centre, half);
+            for (k, &(wi, wo)) in want.iter().enumerate() {
+                let got = (tin.to_array()[k], tout.to_array()[k]);
+                assert_eq!(
+                    (got.0.to_bits(), got.1.to_bits()),
+                    (wi.to_bits(), wo.to_bits()),
+                    "trial {trial}, lane {k}"
+                );
+                if k < 8 {
+                    let got8 = (tin8.to_array()[k], tout8.to_array()[k]);
+                    assert_eq!(
+                        (got8.0.to_bits(), got8.1.to_bits()),
+                        (wi.to_bits(), wo.to_bits()),
+                        "trial {trial}, lane {k}"
+                    );
+                }
+            }
+        }
     }
 
     /// Rays lying exactly in a plane leaf's plane (an axis-aligned one, so

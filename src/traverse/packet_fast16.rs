@@ -21,7 +21,7 @@
 //! the tests hold it to that on hard packets. Packets whose rays move both
 //! ways along an axis are traced as two eight-ray packets.
 
-use super::leaf::{cell_span8, half_of, parent_cell, LeafShape};
+use super::leaf::{cell_span_lanes, half_of, parent_cell, LeafShape};
 use super::packet::{clip, leaf_shape, start_of, Entry, Lanes};
 use super::scalar::{lod_coef, voxel_origin};
 use super::shared_order::{flip_of, scalar_lists, trace_shared, SharedPacket};
@@ -292,19 +292,15 @@ impl SharedPacket for Seg16 {
     ) -> (u16, u16) {
         let mut ti = tin.to_array();
         // Where a ray starts inside the node, its t_in from the node's faces,
-        // as the eight-ray loop takes it (`cell_span8` on each half).
+        // as the eight-ray loop takes it (`cell_span8`, here on all sixteen
+        // lanes).
         let mut started = r & bits16(tin.simd_eq(self.start));
         if started != 0 {
-            let half3 = |v: &[F; 3], h: usize| [0, 1, 2].map(|k| split(v[k])[h]);
-            let faces = [0, 1].map(|h| {
-                cell_span8(&half3(&self.a, h), &half3(&self.d, h), &half3(&self.inv, h), centre, half)
-                    .0
-                    .to_array()
-            });
+            let faces = cell_span_lanes(&self.a, &self.d, &self.inv, centre, half).0.to_array();
             while started != 0 {
                 let k = started.trailing_zeros() as usize;
                 started &= started - 1;
-                ti[k] = faces[k >> 3][k & 7];
+                ti[k] = faces[k];
             }
         }
         let to = tout.to_array();

@@ -29,6 +29,7 @@ pub(crate) trait Floats:
     /// The vector of lanes `lane(0)`, `lane(1)`, ….
     fn from_fn(lane: impl Fn(usize) -> f32) -> Self;
     fn simd_eq(self, o: Self) -> Self;
+    fn simd_ne(self, o: Self) -> Self;
     fn simd_lt(self, o: Self) -> Self;
     fn simd_le(self, o: Self) -> Self;
     fn simd_gt(self, o: Self) -> Self;
@@ -61,6 +62,10 @@ macro_rules! floats {
             #[inline(always)]
             fn simd_eq(self, o: Self) -> Self {
                 $f::simd_eq(self, o)
+            }
+            #[inline(always)]
+            fn simd_ne(self, o: Self) -> Self {
+                $f::simd_ne(self, o)
             }
             #[inline(always)]
             fn simd_lt(self, o: Self) -> Self {
