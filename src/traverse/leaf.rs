@@ -463,6 +463,28 @@ impl LeafShape for Sphere {
         let t = tin + u;
         (t <= tout).then_some(t)
     }
+    #[inline(always)]
+    fn test16(
+        &(c, r2): &([f32; 3], f32),
+        a: &[f32x16; 3],
+        d: &[f32x16; 3],
+        tin: f32x16,
+        tout: f32x16,
+    ) -> Option<(u32, f32x16)> {
+        // `test` operation for operation, every lane taking every step.
+        let s = f32x16::splat;
+        let q = [0, 1, 2].map(|k| a[k] + tin * d[k] - s(c[k]));
+        let qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - s(r2);
+        let inside = qq.simd_le(f32x16::ZERO);
+        let b = q[0] * d[0] + q[1] * d[1] + q[2] * d[2];
+        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let disc = b * b - dd * qq;
+        let t = tin + qq / (disc.sqrt() - b);
+        // Not `b >= 0`, not `disc < 0` (NaN fails both here, as there it
+        // ends in `t <= tout` failing), and within the segment.
+        let met = b.simd_lt(f32x16::ZERO) & disc.simd_ge(f32x16::ZERO) & t.simd_le(tout);
+        Some((Floats::bits(inside | met), inside.select(tin, t)))
+    }
 }
 
 #[cfg(test)]
@@ -902,24 +924,65 @@ mod tests {
                 _ => (x, x + y),
             };
             let slab = if trial % 11 == 0 { PreparedSlab(None) } else { PreparedSlab(Some((m, c, lo, hi))) };
-            let v = |f: &dyn Fn(usize) -> f32| f32x16::from(std::array::from_fn::<f32, 16, _>(f));
-            let a = [0, 1, 2].map(|i| v(&|k| lanes[k].0[i]));
-            let d = [0, 1, 2].map(|i| v(&|k| lanes[k].1[i]));
-            let (tin, tout) = (v(&|k| lanes[k].2), v(&|k| lanes[k].3));
-            let (bits, t) = Plane::test16(&slab, &a, &d, tin, tout).unwrap();
-            let t = t.to_array();
-            for (k, &(a, d, tin, tout)) in lanes.iter().enumerate() {
-                let want = Plane::test(&slab, a, d, tin, tout);
-                assert_eq!(bits & (1 << k) != 0, want.is_some(), "trial {trial}, lane {k}");
-                if let Some(w) = want {
-                    assert_eq!(t[k].to_bits(), w.to_bits(), "trial {trial}, lane {k}: {} against {w}", t[k]);
-                    met += 1;
-                } else {
-                    missed += 1;
-                }
-            }
+            let (m, x) = lanes_match_scalar::<Plane>(&slab, &lanes, trial);
+            (met, missed) = (met + m, missed + x);
         }
         assert!(met > 10_000 && missed > 10_000, "{met} met, {missed} missed");
+    }
+
+    /// Segments a + t·d, t ∈ [tin, tout], one per lane.
+    type Lanes16 = [([f32; 3], [f32; 3], f32, f32); 16];
+
+    /// Asserts that `L::test16` is `L::test` on each lane, bit for bit;
+    /// returns how many lanes met the shape and how many missed it.
+    fn lanes_match_scalar<L: LeafShape>(
+        shape: &L::Prepared,
+        lanes: &Lanes16,
+        trial: usize,
+    ) -> (usize, usize) {
+        let v = |f: &dyn Fn(usize) -> f32| f32x16::from(std::array::from_fn::<f32, 16, _>(f));
+        let a = [0, 1, 2].map(|i| v(&|k| lanes[k].0[i]));
+        let d = [0, 1, 2].map(|i| v(&|k| lanes[k].1[i]));
+        let (tin, tout) = (v(&|k| lanes[k].2), v(&|k| lanes[k].3));
+        let (bits, t) = L::test16(shape, &a, &d, tin, tout).expect("a vector form");
+        let t = t.to_array();
+        let mut met = 0;
+        for (k, &(a, d, tin, tout)) in lanes.iter().enumerate() {
+            let want = L::test(shape, a, d, tin, tout);
+            assert_eq!(bits & (1 << k) != 0, want.is_some(), "trial {trial}, lane {k}");
+            if let Some(w) = want {
+                assert_eq!(t[k].to_bits(), w.to_bits(), "trial {trial}, lane {k}: {} against {w}", t[k]);
+                met += 1;
+            }
+        }
+        (met, 16 - met)
+    }
+
+    /// The sixteen-lane sphere test is the scalar one bit for bit: segments
+    /// that start inside, cross, graze or miss the ball, end short of it, or
+    /// have no length or no direction.
+    #[test]
+    fn the_sixteen_lane_sphere_test_is_the_scalar_one() {
+        let mut rng = Rng(0x5fe1_2e16);
+        let (mut met, mut missed) = (0, 0);
+        for trial in 0..4000 {
+            let half = [1.0, 0.25, 1.0 / 512.0][rng.below(3) as usize];
+            let c = [0, 1, 2].map(|_| (rng.f32() - 0.5) * half);
+            let shape = Sphere::prepare(&Descriptor::default(), c, half);
+            let lanes: Lanes16 = std::array::from_fn(|k| {
+                let a = [0, 1, 2].map(|i| c[i] + (rng.f32() * 4.0 - 2.0) * half);
+                let mut d = (rng.dir() * (rng.f32() * 4.0 * half)).to_array();
+                if k % 7 == 2 {
+                    d = [0.0; 3];
+                }
+                let (t0, t1) = (rng.f32(), rng.f32());
+                let (tin, tout) = if k % 6 == 3 { (t0, t0) } else { (t0.min(t1), t0.max(t1)) };
+                (a, d, tin, tout)
+            });
+            let (m, x) = lanes_match_scalar::<Sphere>(&shape, &lanes, trial);
+            (met, missed) = (met + m, missed + x);
+        }
+        assert!(met > 5_000 && missed > 5_000, "{met} met, {missed} missed");
     }
 
     /// A cell's span on eight and sixteen lanes is the scalar one bit for
