@@ -290,26 +290,23 @@ impl SharedPacket for Seg16 {
         tout: F,
         r: u16,
     ) -> (u16, u16) {
-        let mut ti = tin.to_array();
         // Where a ray starts inside the node, its t_in from the node's faces,
         // as the eight-ray loop takes it (`cell_span8`, here on all sixteen
         // lanes).
-        let mut started = r & bits16(tin.simd_eq(self.start));
-        if started != 0 {
-            let faces = cell_span_lanes(&self.a, &self.d, &self.inv, centre, half).0.to_array();
-            while started != 0 {
-                let k = started.trailing_zeros() as usize;
-                started &= started - 1;
-                ti[k] = faces[k];
-            }
-        }
-        let to = tout.to_array();
+        let started = r & bits16(tin.simd_eq(self.start));
+        let tin = if started != 0 {
+            F::mask_of(started as u32)
+                .select(cell_span_lanes(&self.a, &self.d, &self.inv, centre, half).0, tin)
+        } else {
+            tin
+        };
+        let (ti, to) = (tin.to_array(), tout.to_array());
         let lanes_of = Lanes { t0: &self.t0, len: &self.len, ti: &ti, to: &to };
         // All lanes at once, as at the leaves (`record_leaf`): the plane leaf
         // dragon of 11k triangles at 8 levels, runs alternating, 2 threads,
         // 0.87–0.92× the time of the lane loop, the full one at 10 1.00×.
         if cfg!(target_feature = "avx512f") {
-            if let Some((met, t)) = L::test16(shape, &self.a, &self.d, F::new(ti), tout) {
+            if let Some((met, t)) = L::test16(shape, &self.a, &self.d, tin, tout) {
                 // The child cell of each hit point, as `parent_hit` finds it.
                 let below =
                     [0, 1, 2].map(|i| bits16((self.a[i] + t * self.d[i]).simd_lt(F::splat(centre[i]))));
