@@ -27,35 +27,14 @@ measures how much finer than the shallow tree the pixels are.
 """
 
 import argparse
-import json
 import math
 import os
 import statistics
 import struct
-import subprocess
 import sys
 import tempfile
 
-
-def run(cmd):
-    """Runs `cmd`, returning its standard output; exits with its error on failure."""
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True)
-    except OSError as e:
-        sys.exit(f"{cmd[0]}: cannot run it: {e.strerror}")
-    if p.returncode != 0:
-        tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
-        sys.exit(f"{' '.join(cmd)}: exit {p.returncode}\n" + "\n".join(tail))
-    return p.stdout
-
-
-def json_line(out, what):
-    """The last line of `out` that is a JSON object (svocast's `--json` record)."""
-    for line in reversed(out.splitlines()):
-        line = line.strip()
-        if line.startswith("{"):
-            return json.loads(line)
-    sys.exit(f"{what}: no JSON record in its output")
+from runs import json_line, run
 
 
 def vector(text, what):

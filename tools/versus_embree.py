@@ -22,34 +22,13 @@ their median.
 """
 
 import argparse
-import json
 import os
-import re
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 
-
-def run(cmd):
-    """Runs `cmd`, returning its standard output; exits with its error on failure."""
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True)
-    except OSError as e:
-        sys.exit(f"{cmd[0]}: cannot run it: {e.strerror}")
-    if p.returncode != 0:
-        tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
-        sys.exit(f"{' '.join(cmd)}: exit {p.returncode}\n" + "\n".join(tail))
-    return p.stdout + p.stderr
-
-
-def json_line(out, what):
-    for line in out.splitlines():
-        line = line.strip()
-        if line.startswith("{"):
-            return json.loads(line)
-    sys.exit(f"{what}: no JSON record in its output")
+from runs import json_line, run
 
 
 def framing(a):
