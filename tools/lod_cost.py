@@ -34,7 +34,7 @@ import struct
 import sys
 import tempfile
 
-from runs import json_line, run
+from runs import add_frame_options, json_line, parse, run
 
 
 def vector(text, what):
@@ -82,26 +82,11 @@ def main():
     p.add_argument("--distances", default="1,1.5,2,2.5,3", help="eye distances, as factors of the camera's")
     p.add_argument("--algos", default="packet-fast", help="traversals, comma-separated")
     p.add_argument("--lod", default="1", help="the --lod factor")
-    p.add_argument("--svocast", default="target/release/svocast")
-    p.add_argument("--rounds", type=int, default=3)
-    p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--frames", type=int, default=10)
-    p.add_argument("--width", type=int, default=1024)
-    p.add_argument("--height", type=int, default=768)
-    p.add_argument("--eye")
-    p.add_argument("--target")
-    p.add_argument("--fov", default="40")
-    # A vector may start with a minus sign, which argparse takes for an option.
-    argv = sys.argv[1:]
-    for i in range(len(argv) - 1):
-        if argv[i] in ("--eye", "--target"):
-            argv[i : i + 2] = [f"{argv[i]}={argv[i + 1]}", ""]
-    a = p.parse_args([x for x in argv if x != ""])
+    add_frame_options(p)
+    a = parse(p)
     for path in (a.shallow, a.deep):
         if not os.path.isfile(path):
             sys.exit(f"{path}: no such file")
-    if a.rounds < 1:
-        sys.exit("--rounds: at least 1")
     try:
         distances = [float(x) for x in a.distances.split(",")]
         fov = float(a.fov)
@@ -109,8 +94,6 @@ def main():
         sys.exit(f"--distances {a.distances} / --fov {a.fov}: not numbers")
     if not distances or not all(math.isfinite(f) and f > 0 for f in distances):
         sys.exit(f"--distances {a.distances}: factors above 0")
-    if (a.eye is None) != (a.target is None):
-        sys.exit("--eye and --target go together")
     algos = a.algos.split(",")
 
     infos = [json_line(run([a.svocast, "info", path, "--json"]), path) for path in (a.shallow, a.deep)]

@@ -28,7 +28,7 @@ import statistics
 import sys
 import tempfile
 
-from runs import json_line, run
+from runs import add_frame_options, json_line, parse, run
 
 
 def framing(a):
@@ -44,34 +44,17 @@ def main():
     p.add_argument("--embree", default=os.environ.get("EMBREE_CAST", "embree_cast"), help="the Embree harness")
     p.add_argument("--mesh", required=True, help="the mesh Embree casts at (OBJ)")
     p.add_argument("--svo", required=True, help="the octree svocast renders (or a mesh, with --args '--levels N')")
-    p.add_argument("--svocast", default="target/release/svocast")
-    p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--packets", default="8,16", help="Embree packet sizes, comma-separated (1, 4, 8, 16)")
-    p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--frames", type=int, default=10)
-    p.add_argument("--width", type=int, default=1024)
-    p.add_argument("--height", type=int, default=768)
-    p.add_argument("--eye")
-    p.add_argument("--target")
-    p.add_argument("--fov", default="40")
     p.add_argument("--args", default="", help="more arguments for svocast render, e.g. '--leaf plane'")
-    # A vector may start with a minus sign, which argparse takes for an option.
-    argv = sys.argv[1:]
-    for i in range(len(argv) - 1):
-        if argv[i] in ("--eye", "--target", "--args"):
-            argv[i : i + 2] = [f"{argv[i]}={argv[i + 1]}", ""]
-    a = p.parse_args([x for x in argv if x != ""])
+    add_frame_options(p)
+    a = parse(p, ("--eye", "--target", "--args"))
     for path, what in ((a.mesh, "--mesh"), (a.svo, "--svo")):
         if not os.path.isfile(path):
             sys.exit(f"{path} ({what}): no such file")
-    if a.rounds < 1:
-        sys.exit("--rounds: at least 1")
     try:
         packets = [int(k) for k in a.packets.split(",")]
     except ValueError:
         sys.exit(f"--packets {a.packets}: not a list of numbers")
-    if (a.eye is None) != (a.target is None):
-        sys.exit("--eye and --target go together")
     camera = ["--eye", a.eye, "--target", a.target, "--fov", a.fov] if a.eye else framing(a)
     common = ["--width", str(a.width), "--height", str(a.height), "--frames", str(a.frames)]
     common += ["--threads", str(a.threads)] + camera
