@@ -51,7 +51,7 @@
 //! bits, so they stay bit-identical to the scalar one; `esvo` computes the same
 //! segment and the leaf's cell from its own frame.
 
-use super::simd::{f32x8, Floats};
+use super::simd::Floats;
 use crate::geom::{oct_decode_l1, ParentSlab, PARENT_SLAB_STEPS};
 use crate::octree::{Descriptor, NodeStore};
 use wide::f32x16;
@@ -367,7 +367,8 @@ pub(crate) fn parent_cell(tn: &Descriptor, node: u32, resident: bool, slot: usiz
 /// and half edge `half`: the slab intersection over the axes the segment
 /// moves along, t_out no less than t_in where rounding puts the segment
 /// just outside. In compares rather than `f32::min`/`max`, so that
-/// [`cell_span8`] is the same lane by lane, zeros' signs included.
+/// `cell_span_lanes`, its vector form, is the same lane by lane, zeros' signs
+/// included.
 #[inline(always)]
 pub fn cell_span(a: [f32; 3], d: [f32; 3], inv: [f32; 3], centre: [f32; 3], half: f32) -> (f32, f32) {
     let (mut tin, mut tout) = (0.0f32, 1.0f32);
@@ -388,18 +389,6 @@ pub fn cell_span(a: [f32; 3], d: [f32; 3], inv: [f32; 3], centre: [f32; 3], half
         tout = tin;
     }
     (tin, tout)
-}
-
-/// [`cell_span`] of eight segments at once.
-#[inline(always)]
-pub fn cell_span8(
-    a: &[f32x8; 3],
-    d: &[f32x8; 3],
-    inv: &[f32x8; 3],
-    centre: [f32; 3],
-    half: f32,
-) -> (f32x8, f32x8) {
-    cell_span_lanes(a, d, inv, centre, half)
 }
 
 /// [`cell_span`] on every lane, at any width: compares and blends, which
@@ -491,6 +480,7 @@ impl LeafShape for Sphere {
 mod tests {
     use super::*;
     use crate::geom::{oct_decode, oct_encode};
+    use crate::traverse::simd::f32x8;
     use glam::Vec3;
 
     fn leaf(normal: Vec3, slab: Option<Slab>) -> Descriptor {
@@ -1018,7 +1008,7 @@ mod tests {
                 f32x8::from(std::array::from_fn::<f32, 8, _>(|k| [lanes[k].0, lanes[k].1, lanes[k].2][i][j]))
             };
             let [a8, d8, inv8] = [0, 1, 2].map(|i| [0, 1, 2].map(|j| v8(i, j)));
-            let (tin8, tout8) = cell_span8(&a8, &d8, &inv8, centre, half);
+            let (tin8, tout8) = cell_span_lanes(&a8, &d8, &inv8, centre, half);
             for (k, &(wi, wo)) in want.iter().enumerate() {
                 let got = (tin.to_array()[k], tout.to_array()[k]);
                 assert_eq!(

@@ -24,7 +24,7 @@
 //! [`super::packet_fast`] shares the set-up, the stack and this loop (for packets
 //! whose rays move both ways along an axis).
 
-use super::leaf::{cell_span8, half_of, parent_hit, LeafShape, ParentHit};
+use super::leaf::{cell_span_lanes, half_of, parent_hit, LeafShape, ParentHit};
 use super::scalar::{lod_coef, push_back_to_front, voxel_origin, STACK_SIZE, STAND_IN, TINY};
 use super::simd::{as_i, bits, bits_i, f32x8, i32x8, lane, lane_i, lanes, mask_of, vmax, vmin, Floats};
 use super::{Counters, Cube, Hit, RayPacket, SecondaryPacket, Traversal};
@@ -425,7 +425,7 @@ impl Segments {
         // distances), its t_in from the node's faces instead.
         let started = r & bits(tin.simd_eq(self.start));
         let tin = if started != 0 {
-            mask_of(started).select(cell_span8(&self.a, &self.d, &self.inv, centre, half).0, tin)
+            mask_of(started).select(cell_span_lanes(&self.a, &self.d, &self.inv, centre, half).0, tin)
         } else {
             tin
         };

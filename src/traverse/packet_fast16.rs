@@ -291,7 +291,7 @@ impl SharedPacket for Seg16 {
         r: u16,
     ) -> (u16, u16) {
         // Where a ray starts inside the node, its t_in from the node's faces,
-        // as the eight-ray loop takes it (`cell_span8`, here on all sixteen
+        // as the eight-ray loop takes it (`cell_span_lanes`, here on sixteen
         // lanes).
         let started = r & bits16(tin.simd_eq(self.start));
         let tin = if started != 0 {
