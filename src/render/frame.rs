@@ -232,8 +232,17 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
                 trace_tile::<T, L, S, _>(store, camera, stop, targets.beam, y0, index, depth, cost, &mut c);
                 c
             } else {
-                let nc = &mut NoCounters;
-                trace_tile::<T, L, S, _>(store, camera, stop, targets.beam, y0, index, depth, cost, nc);
+                trace_tile::<T, L, S, _>(
+                    store,
+                    camera,
+                    stop,
+                    targets.beam,
+                    y0,
+                    index,
+                    depth,
+                    cost,
+                    &mut NoCounters,
+                );
                 LaneCounters::default()
             }
         })
@@ -250,10 +259,13 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
 struct PixelCounters<'a, C: Counters> {
     inner: &'a mut C,
     lanes: [u32; 16],
+    /// [`Counters::shift_lanes`]'s, applied here and not passed on.
+    shift: u32,
 }
 impl<C: Counters> Counters for PixelCounters<'_, C> {
     #[inline(always)]
     fn visit(&mut self, depth: u32, lanes: u16) {
+        let lanes = lanes << self.shift;
         self.inner.visit(depth, lanes);
         for (k, c) in self.lanes.iter_mut().enumerate() {
             *c += ((lanes >> k) & 1) as u32;
@@ -261,16 +273,60 @@ impl<C: Counters> Counters for PixelCounters<'_, C> {
     }
     #[inline(always)]
     fn in_place(&mut self, depth: u32, lanes: u16) {
-        self.inner.in_place(depth, lanes);
+        self.inner.in_place(depth, lanes << self.shift);
     }
     #[inline(always)]
     fn split(&mut self) {
         self.inner.split();
     }
+    #[inline(always)]
+    fn shift_lanes(&mut self, shift: u32) {
+        self.shift = shift;
+    }
+}
+
+/// A frame's counters, and the counters each of its packets is cast with:
+/// itself for a frame without the cost view ([`NoCounters`]), and
+/// [`PixelCounters`] over it for one with it ([`LaneCounters`]). Each frame
+/// counter type then has one packet counter type, so every traversal is
+/// compiled twice per leaf shape and store (counted and not) rather than
+/// four times: a per-pixel count never wraps [`NoCounters`], and
+/// [`LaneCounters`] never counts without one.
+trait FrameCounters: Counters {
+    type Packet<'a>: Counters
+    where
+        Self: 'a;
+    fn packet(&mut self) -> Self::Packet<'_>;
+    /// Per lane, the visits `packet` counted (empty without the cost view).
+    fn pixel_visits<'a>(packet: &'a Self::Packet<'_>) -> &'a [u32];
+}
+
+impl FrameCounters for NoCounters {
+    type Packet<'a> = NoCounters;
+    #[inline(always)]
+    fn packet(&mut self) -> NoCounters {
+        NoCounters
+    }
+    #[inline(always)]
+    fn pixel_visits(_: &NoCounters) -> &[u32] {
+        &[]
+    }
+}
+
+impl FrameCounters for LaneCounters {
+    type Packet<'a> = PixelCounters<'a, LaneCounters>;
+    #[inline(always)]
+    fn packet(&mut self) -> PixelCounters<'_, LaneCounters> {
+        PixelCounters { inner: self, lanes: [0; 16], shift: 0 }
+    }
+    #[inline(always)]
+    fn pixel_visits<'a>(packet: &'a PixelCounters<'_, LaneCounters>) -> &'a [u32] {
+        &packet.lanes
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
-fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: FrameCounters>(
     store: &S,
     camera: &Camera,
     (stop_depth, lod): (u32, f32),
@@ -318,15 +374,9 @@ fn trace_tile<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
             for bx in (block_x..block_x1).step_by(4) {
                 let rays = packet_4x2(camera, lod, (bx, by), y0, rows);
                 let near = beam.then_some(near);
-                if cost.is_empty() {
-                    let hits = cast_4x2::<T, L, S, _>(store, &rays, near, stop_depth, &mut *counters);
-                    put_hits(&hits, &[], (bx, by), w, (index, &mut *depth, &mut []));
-                } else {
-                    let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16] };
-                    let hits = cast_4x2::<T, L, S, _>(store, &rays, near, stop_depth, &mut pc);
-                    let lanes = pc.lanes;
-                    put_hits(&hits, &lanes, (bx, by), w, (index, &mut *depth, &mut *cost));
-                }
+                let mut pc = counters.packet();
+                let hits = cast_4x2::<T, L, S, _>(store, &rays, near, stop_depth, &mut pc);
+                put_hits(&hits, C::pixel_visits(&pc), (bx, by), w, (index, &mut *depth, &mut *cost));
             }
         }
     }
@@ -372,7 +422,7 @@ fn cast_4x2<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
 // framed dragon at 10 levels, one thread each, side by side, 4 rounds), and
 // with its counted and uncounted casts it makes that loop's code larger.
 #[inline(never)]
-fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>(
+fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: FrameCounters>(
     store: &S,
     camera: &Camera,
     (stop_depth, lod): (u32, f32),
@@ -388,16 +438,10 @@ fn trace_block16<T: Traversal, L: LeafShape, S: NodeStore + ?Sized, C: Counters>
         for bx in (block_x..block_x1).step_by(4) {
             let (top, bottom) = (half(bx, by), half(bx, by + 2));
             // Per-pixel counts only for the cost view: a frame without one
-            // keeps its visit loop free of them.
-            if cost.is_empty() {
-                let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut *counters);
-                put_hits(&hits, &[], (bx, by), w, (&mut *index, &mut *depth, &mut []));
-            } else {
-                let mut pc = PixelCounters { inner: &mut *counters, lanes: [0; 16] };
-                let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut pc);
-                let lanes = pc.lanes;
-                put_hits(&hits, &lanes, (bx, by), w, (&mut *index, &mut *depth, &mut *cost));
-            }
+            // keeps its visit loop free of them (`FrameCounters`).
+            let mut pc = counters.packet();
+            let hits = T::trace16::<L, S, _>(store, &top, &bottom, near, stop_depth, &mut pc);
+            put_hits(&hits, C::pixel_visits(&pc), (bx, by), w, (&mut *index, &mut *depth, &mut *cost));
         }
     }
 }
@@ -429,9 +473,9 @@ fn packet_4x2(camera: &Camera, lod: f32, (bx, by): (u32, u32), y0: u32, rows: u3
 
 /// Writes the hits of a block four pixels wide at column `bx`, row `by` of
 /// a tile `w` pixels wide (lane k at (bx + k mod 4, by + k / 4)) into the
-/// tile's targets, the depth and the visit counts `lanes` only where those
-/// targets are kept; pixels past the picture's edge or the tile's bottom
-/// are left alone.
+/// tile's targets, the depth only where that target is kept and the visit
+/// counts `lanes` only where there are any (the cost view's); pixels past
+/// the picture's edge or the tile's bottom are left alone.
 #[inline(always)]
 fn put_hits(
     hits: &[Hit],
@@ -449,7 +493,7 @@ fn put_hits(
             if !depth.is_empty() {
                 depth[p] = hit.t;
             }
-            if !cost.is_empty() {
+            if !lanes.is_empty() {
                 cost[p] = lanes[k];
             }
         }

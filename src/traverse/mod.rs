@@ -117,6 +117,12 @@ pub trait Counters {
     fn in_place(&mut self, _depth: u32, _lanes: u16) {}
     /// A packet split into another sub-packet while regrouping.
     fn split(&mut self) {}
+    /// Credits later visits' lane `k` to lane `k + shift` (0 or 8): a
+    /// sixteen-ray packet cast as two eight-ray halves
+    /// ([`Traversal::trace16`]'s default) counts its bottom half's visits in
+    /// lanes 8–15 this way, with the counter type the eight-ray loop uses, so
+    /// no traversal is compiled a second time for a counter of the halves.
+    fn shift_lanes(&mut self, _shift: u32) {}
 }
 
 /// Counts nothing.
@@ -132,6 +138,8 @@ pub struct LaneCounters {
     /// Visits per lane (sixteen for [`Traversal::trace16`]'s packets; the
     /// last eight stay 0 for eight-ray ones).
     pub per_lane: [u32; 16],
+    /// [`Counters::shift_lanes`]'s shift, 0 outside a bottom half.
+    lane_shift: u32,
     /// Node visits (a packet visit counts once however many lanes take part).
     pub visits: u64,
     /// Sum over visits of the number of active lanes.
@@ -178,8 +186,9 @@ impl Counters for LaneCounters {
     fn visit(&mut self, depth: u32, lanes: u16) {
         self.visits += 1;
         self.active_lanes += lanes.count_ones() as u64;
+        let shifted = lanes << self.lane_shift;
         for (k, c) in self.per_lane.iter_mut().enumerate() {
-            *c += ((lanes >> k) & 1) as u32;
+            *c += ((shifted >> k) & 1) as u32;
         }
         let row = &mut self.per_depth[(depth as usize).min(DEPTH_ROWS - 1)];
         row.visits += 1;
@@ -190,6 +199,9 @@ impl Counters for LaneCounters {
     }
     fn split(&mut self) {
         self.splits += 1;
+    }
+    fn shift_lanes(&mut self, shift: u32) {
+        self.lane_shift = shift;
     }
 }
 
@@ -324,29 +336,10 @@ pub(crate) fn trace_halves<T: Traversal + ?Sized, L: LeafShape, S: NodeStore + ?
 ) -> [Hit; 16] {
     let mut out = [Hit::MISS; 16];
     out[..8].copy_from_slice(&T::trace_from::<L, S, _>(store, top, near, stop_depth, counters));
-    let bottom_lanes = &mut BottomHalf { inner: counters };
-    out[8..].copy_from_slice(&T::trace_from::<L, S, _>(store, bottom, near, stop_depth, bottom_lanes));
+    counters.shift_lanes(8);
+    out[8..].copy_from_slice(&T::trace_from::<L, S, _>(store, bottom, near, stop_depth, counters));
+    counters.shift_lanes(0);
     out
-}
-
-/// Credits an eight-ray packet's visits to lanes 8–15 of a sixteen-ray one.
-struct BottomHalf<'a, C: Counters> {
-    inner: &'a mut C,
-}
-
-impl<C: Counters> Counters for BottomHalf<'_, C> {
-    #[inline(always)]
-    fn visit(&mut self, depth: u32, lanes: u16) {
-        self.inner.visit(depth, lanes << 8);
-    }
-    #[inline(always)]
-    fn in_place(&mut self, depth: u32, lanes: u16) {
-        self.inner.in_place(depth, lanes << 8);
-    }
-    #[inline(always)]
-    fn split(&mut self) {
-        self.inner.split();
-    }
 }
 
 /// The traversals `--algo` can name.
