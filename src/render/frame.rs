@@ -232,17 +232,8 @@ pub fn trace_frame_shaped<T: Traversal, L: LeafShape, S: NodeStore + ?Sized>(
                 trace_tile::<T, L, S, _>(store, camera, stop, targets.beam, y0, index, depth, cost, &mut c);
                 c
             } else {
-                trace_tile::<T, L, S, _>(
-                    store,
-                    camera,
-                    stop,
-                    targets.beam,
-                    y0,
-                    index,
-                    depth,
-                    cost,
-                    &mut NoCounters,
-                );
+                let nc = &mut NoCounters;
+                trace_tile::<T, L, S, _>(store, camera, stop, targets.beam, y0, index, depth, cost, nc);
                 LaneCounters::default()
             }
         })
